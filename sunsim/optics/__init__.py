@@ -1,0 +1,1 @@
+"""Sun, Earth, filter, detector electronics and analytic reference models."""

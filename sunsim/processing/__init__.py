@@ -1,0 +1,1 @@
+"""The sensors' flight algorithms: band centroiding, calibration, angle solve, quadrant ratios."""

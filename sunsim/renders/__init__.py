@@ -1,0 +1,1 @@
+"""Light transport onto pixel grids, frames and EXR I/O."""

@@ -1,0 +1,1 @@
+"""Sensor descriptions (TOML, validated), trimesh geometry, Mitsuba scene construction, presets."""

@@ -1,0 +1,1 @@
+"""Accuracy prediction, trade studies and reports."""
