@@ -82,7 +82,11 @@ def preflight(variant: str = DEFAULT_VARIANT) -> None:
 def _cache_environment() -> dict[str, str]:
     """Dr.Jit 1.3 caches kernels in ``$HOME/.drjit``; honour ``DRJIT_CACHE_DIR`` by setting HOME."""
     cache = os.environ.get("DRJIT_CACHE_DIR")
-    return {"HOME": os.path.abspath(cache)} if cache else {}
+    if not cache:
+        return {}
+    home = os.path.abspath(cache)
+    os.makedirs(os.path.join(home, ".drjit"), exist_ok=True)
+    return {"HOME": home}
 
 
 @functools.cache
@@ -95,7 +99,6 @@ def mitsuba_module(variant: str = DEFAULT_VARIANT) -> ModuleType:
     override = _cache_environment()
     saved = os.environ.get("HOME")
     if override:
-        os.makedirs(override["HOME"], exist_ok=True)
         os.environ["HOME"] = override["HOME"]  # read once, when Dr.Jit initialises
     try:
         import drjit  # noqa: F401

@@ -250,6 +250,13 @@ class Cad(StrictModel):
     solid: bool = True
     transform: Transform = Transform()
 
+    @model_validator(mode="after")
+    def _readable(self) -> Cad:
+        from sunsim.scenes.geometry import read_cad_file
+
+        read_cad_file(self.path, self.solid)
+        return self
+
 
 class SensorDescription(StrictModel):
     """A whole sensor and its environment."""

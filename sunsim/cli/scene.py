@@ -1,0 +1,72 @@
+"""``sunsim presets`` and ``sunsim scene show|export``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+scene_app = typer.Typer(help="Inspect and export sensor descriptions.", no_args_is_help=True)
+
+SceneArg = Annotated[
+    str, typer.Argument(help="A preset name (see `sunsim presets`) or a TOML file.")]
+
+
+@scene_app.command("show")
+def show(scene: SceneArg) -> None:
+    """Print the design summary: FOV, Fresnel number, wall cut-off, filter OD, pitch and k."""
+    from rich.console import Console
+    from rich.table import Table
+
+    from sunsim.scenes.loading import load
+    from sunsim.validate.design import axis_summaries
+
+    desc = load(scene)
+    console = Console(width=max(Console().width, 110))
+    console.print(f"[bold]{desc.name}[/] ({desc.kind}): {desc.description}")
+    console.print(f"mask: height {desc.mask.height:g} mm (mid-plane), thickness "
+                  f"{desc.mask.thickness:g} mm, {len(desc.mask.openings)} opening(s)")
+    if desc.filter:
+        f = desc.filter
+        console.print(f"filter: {f.placement}, {f.thickness:g} mm, n = {f.refractive_index:g}, "
+                      f"OD {f.optical_density:g} at 0°")
+    if desc.sun_below_horizon():
+        console.print("[yellow]sun below the sensor horizon: a dark scene[/]")
+    table = Table(title="design summary (geometric optics; Fresnel N at 700 nm)")
+    for col in ("detector", "axis", "FOV°", "pixels", "pitch µm", "k=h/p px", "Fresnel N",
+                "cut-off°", "OD 0°/edge"):
+        table.add_column(col)
+    for a in axis_summaries(desc):
+        od = "-" if a.filter_od_0 is None else f"{a.filter_od_0:.2f}/{a.filter_od_edge:.2f}"
+        table.add_row(a.detector, a.axis, f"{a.fov_min_deg:+.1f}..{a.fov_max_deg:+.1f}",
+                      str(a.pixel_count), f"{a.pitch_mm * 1e3:.4g}", f"{a.sensitivity_px:.1f}",
+                      f"{a.fresnel_number:.3g}", f"{a.cutoff_deg:.1f}", od)
+    console.print(table)
+
+
+@scene_app.command("export")
+def export(
+    scene: SceneArg,
+    out_dir: Annotated[Path, typer.Argument(help="Folder for scene.xml, parts/ and geometry.png.")],
+) -> None:
+    """Write Mitsuba XML, PLY and STL of each part, and a PNG picture of the geometry."""
+    from sunsim.scenes.export import export_scene
+    from sunsim.scenes.loading import load
+
+    written = export_scene(load(scene), out_dir)
+    typer.echo(f"wrote {len(written)} files to {out_dir} (scene.xml, parts/, geometry.png)")
+
+
+def presets_command() -> None:
+    """List the built-in sensor presets."""
+    from sunsim.scenes import presets
+    from sunsim.scenes.loading import load
+
+    for name in presets.names():
+        typer.echo(f"{name:26s} {load(name).description}")
+
+
+def register(app: typer.Typer) -> None:
+    app.add_typer(scene_app, name="scene")
+    app.command("presets")(presets_command)
