@@ -1,0 +1,263 @@
+# ruff: noqa: E402  (drjit is imported after the JIT preflight and cache set-up)
+"""Forward Monte Carlo light tracer in Dr.Jit over a sensor's ``mi.Scene``.
+
+Rays leave the Sun's disk or the Earth's disk, pass the sensor's openings, refract and reflect in
+the filter glass (with Beer–Lambert absorption on the refracted path), scatter off the mask,
+housing and detector surfaces through their Mitsuba BSDFs, and deposit the flux each detector
+absorbs into the pixel whose active area they land on. Pixel sums and sums of squared weights
+accumulate in Float64 for every case, so every pixel carries its Monte Carlo standard error.
+
+Components: 0 = direct sun (unscattered), 1 = Earth albedo (all paths), 2 = stray sun light
+(scattered at least once, Fresnel reflections in the glass included).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from sunsim.jit import mitsuba_module
+
+mi = mitsuba_module()  # the renderer's first use runs the JIT preflight
+import drjit as dr
+
+from sunsim.optics.filter import FilterModel
+from sunsim.optics.sun import SunModel
+from sunsim.renders import sources
+from sunsim.scenes.mitsuba_scene import ROLE_CODES, SensorScene
+from sunsim.scenes.model import Earth
+
+COMPONENTS = ("direct", "albedo", "stray")
+FRESNEL_TABLE_SIZE = 2048
+
+
+@dataclass(frozen=True)
+class Case:
+    """One source configuration: sun unit vector, and optionally the Earth's nadir vector."""
+
+    sun: tuple[float, float, float]
+    nadir: tuple[float, float, float] | None = None
+
+
+@dataclass(frozen=True)
+class RenderSettings:
+    """Ray budget and transport switches.
+
+    ``rays`` and ``albedo_rays`` are launched per case; ``max_depth`` counts surface interactions
+    (1 = no stray bounces after the first hit); Russian roulette starts at ``rr_depth``;
+    ``margin_mm`` grows the openings' launch footprints; ``chunk_rays`` bounds peak memory.
+    """
+
+    rays: int = 100_000
+    albedo_rays: int = 0
+    seed: int = 0
+    max_depth: int = 8
+    rr_depth: int = 3
+    margin_mm: float = 0.01
+    chunk_rays: int = 1 << 20
+    components: tuple[str, ...] = field(default=COMPONENTS)
+
+
+@dataclass
+class RawTally:
+    """Float64 pixel tallies: ``power[comp, case, pixel]`` (W) and the sum of squared weights."""
+
+    power: np.ndarray
+    power_sq: np.ndarray
+    rays: np.ndarray  # rays launched per component and case
+
+    def stderr(self) -> np.ndarray:
+        """Standard error (W) of each pixel's power: sqrt(Σw² − (Σw)²/N)."""
+        n = np.maximum(self.rays, 1)[..., None]
+        return np.sqrt(np.maximum(self.power_sq - self.power**2 / n, 0.0))
+
+
+class LightTracer:
+    """A compiled tracer for one sensor scene; call :meth:`render` for any batch of cases."""
+
+    def __init__(self, built: SensorScene) -> None:
+        self.built = built
+        desc = built.description
+        self.desc = desc
+        self.sun = SunModel.from_scene(desc.sun)
+        self.pixel_offsets = np.cumsum([0] + [d.rows * d.cols for d in desc.detector])
+        self.n_pixels = int(self.pixel_offsets[-1])
+        flt = desc.filter
+        self.filter = FilterModel.from_scene(flt) if flt else None
+        self.glass_above = sources.glass_above_mask_mm(desc)
+        self.z_launch = max(float(p.mesh.bounds[1, 2]) for p in built.parts) + 1.0
+        self._tables()
+
+    def _tables(self) -> None:
+        role, mat, part = self.built.roles.jit_arrays()
+        self.role_arr, self.mat_arr, self.part_arr = role, mat, part
+        self.sun_radius_table = mi.Float(sources.sun_inverse_cdf(self.sun).astype(np.float32))
+        if self.filter is not None:
+            cos_i = np.linspace(0.0, 1.0, FRESNEL_TABLE_SIZE)
+            refl = self.filter.face_reflectance(np.arccos(cos_i))
+            self.fresnel_table = mi.Float(refl.astype(np.float32))
+        self._opaque_bsdfs = [
+            (code, bsdf) for code, (name, bsdf) in enumerate(
+                zip(self.built.materials, self.built.bsdfs, strict=True))
+            if self.desc.material(name).kind != "dielectric"]
+
+    def render(self, cases: list[Case], settings: RenderSettings) -> RawTally:
+        """Trace every case in one batched launch (chunked for memory); returns the tallies."""
+        n_cases = len(cases)
+        size = len(COMPONENTS) * n_cases * self.n_pixels
+        acc = dr.zeros(mi.Float64, size)
+        acc2 = dr.zeros(mi.Float64, size)
+        rays = np.zeros((len(COMPONENTS), n_cases), np.int64)
+        suns = np.array([c.sun for c in cases], float)
+        sun_arr = mi.Vector3f(*(mi.Float(suns[:, k].astype(np.float32)) for k in range(3)))
+        passes = []
+        if "direct" in settings.components or "stray" in settings.components:
+            passes.append((False, settings.rays))
+        earth = self.desc.earth
+        if earth is not None and settings.albedo_rays > 0 and "albedo" in settings.components:
+            passes.append((True, settings.albedo_rays))
+        for albedo, per_case in passes:
+            nadirs = np.array([c.nadir or earth.nadir_vector() for c in cases]
+                              if albedo else [(0.0, 0.0, 1.0)] * n_cases, float)
+            nadir_arr = mi.Vector3f(*(mi.Float(nadirs[:, k].astype(np.float32))
+                                      for k in range(3)))
+            total = per_case * n_cases
+            rays[1 if albedo else 0] = per_case
+            if not albedo:
+                rays[2] = per_case
+            for start in range(0, total, settings.chunk_rays):
+                count = min(settings.chunk_rays, total - start)
+                self._launch(acc, acc2, start, count, per_case, sun_arr, nadir_arr,
+                             albedo, earth, settings)
+                dr.eval(acc, acc2)
+        shape = (len(COMPONENTS), n_cases, self.n_pixels)
+        return RawTally(acc.numpy().reshape(shape), acc2.numpy().reshape(shape), rays)
+
+    # ------------------------------------------------------------------ kernel construction
+    def _launch(self, acc, acc2, start, count, per_case, sun_arr, nadir_arr, albedo: bool,
+                earth: Earth | None, settings: RenderSettings) -> None:
+        idx = dr.opaque(mi.UInt32, start) + dr.arange(mi.UInt32, count)
+        case = idx // dr.opaque(mi.UInt32, per_case)
+        seq = mi.UInt64(idx) + dr.opaque(mi.UInt64, (1 << 40) if albedo else 0)
+        sampler = mi.PCG32(count, dr.opaque(mi.UInt64, settings.seed), seq)
+        s_dir = dr.gather(mi.Vector3f, sun_arr, case)
+        region = sources.launch_region(self.desc, settings.margin_mm)
+        e_sun = self.sun.irradiance_w_m2
+        if albedo:
+            n_dir = dr.gather(mi.Vector3f, nadir_arr, case)
+            rho = earth.angular_radius_rad()
+            cos_max = math.cos(rho)
+            d_src = sources.sample_cone_direction(n_dir, cos_max, sampler.next_float32(),
+                                                 sampler.next_float32())
+            radiance = sources.earth_radiance(
+                d_src, n_dir, s_dir, earth.radius_km + earth.altitude_km, earth.radius_km,
+                earth.albedo * e_sun / math.pi)
+            flux_density = radiance * (2.0 * math.pi * (1.0 - cos_max))  # W/m² per unit cosθ
+        else:
+            d_src = sources.sample_disk_direction(s_dir, self.sun_radius_table,
+                                                  sampler.next_float32(), sampler.next_float32())
+            flux_density = mi.Float(e_sun)
+        n_glass = self.filter.refractive_index if self.filter else 1.0
+        origin, area = sources.launch_origin(
+            region, self.desc.mask.top_z, self.z_launch, self.glass_above, n_glass, d_src,
+            sampler.next_float32(), sampler.next_float32(), sampler.next_float32())
+        inv_rays = dr.opaque(mi.Float, 1.0 / per_case)
+        weight = flux_density * dr.maximum(d_src.z, 0.0) * area * sources.MM2_TO_M2 * inv_rays
+        ray = mi.Ray3f(origin, -d_src)
+        n_cases = dr.opaque(mi.UInt32, dr.width(sun_arr))
+        self._trace(acc, acc2, ray, mi.Float(weight), case, n_cases, sampler, albedo,
+                    settings.max_depth, settings.rr_depth)
+
+    @dr.syntax
+    def _trace(self, acc, acc2, ray, weight, case, n_cases, sampler, albedo: bool,
+               max_depth: int, rr_depth: int):
+        """Trace ``ray`` (flux ``weight`` in W) until absorbed, lost, or past ``max_depth``."""
+        scene = self.built.scene
+        ctx = mi.BSDFContext(mi.TransportMode.Importance)
+        has_filter = self.filter is not None
+        beta = mi.Float(1.0)
+        scattered = mi.Bool(False)
+        depth = mi.UInt32(0)
+        active = mi.Bool(weight > 0.0)
+        sigma = 0.0
+        if self.filter is not None:
+            sigma = self.filter.optical_density * math.log(10.0) / self.desc.filter.thickness
+        det_role = ROLE_CODES["detector"]
+        filt_role = ROLE_CODES["filter"]
+        while active:
+            si = scene.ray_intersect(ray, active)
+            active &= si.is_valid()
+            sid = dr.reinterpret_array(mi.UInt32, si.shape)
+            role = dr.gather(mi.UInt32, self.role_arr, sid, active)
+            mat = dr.gather(mi.UInt32, self.mat_arr, sid, active)
+            part = dr.gather(mi.UInt32, self.part_arr, sid, active)
+            wo = mi.Vector3f(0.0)
+            new_beta = mi.Float(0.0)
+            is_filter = active & (role == filt_role)
+            is_det = active & (role == det_role)
+            # -- filter glass: Fresnel reflection or refraction, absorption on the inside path
+            if dr.hint(has_filter, mode="scalar"):
+                cos_i = mi.Frame3f.cos_theta(si.wi)
+                from_inside = cos_i < 0.0
+                beta[is_filter & from_inside] *= dr.exp(-sigma * si.t)
+                f_exact, cos_t, _, eta_ti = mi.fresnel(cos_i, self.filter.refractive_index)
+                cos_ext = dr.select(from_inside, dr.abs(cos_t), dr.abs(cos_i))
+                refl = dr.select(f_exact >= 1.0, 1.0, sources.lerp_table(self.fresnel_table,
+                                                                          cos_ext))
+                reflect = sampler.next_float32() < refl
+                wo_f = dr.select(reflect, mi.reflect(si.wi), mi.refract(si.wi, cos_t, eta_ti))
+                wo[is_filter] = wo_f
+                new_beta[is_filter] = beta
+                scattered |= is_filter & reflect
+            # -- opaque surfaces through their own BSDF objects (never si.bsdf())
+            u1 = sampler.next_float32()
+            u2 = mi.Point2f(sampler.next_float32(), sampler.next_float32())
+            for code, bsdf in self._opaque_bsdfs:
+                sel = active & ~is_filter & (mat == code)
+                bs, w = bsdf.sample(ctx, si, u1, u2, sel)
+                wo[sel] = bs.wo
+                new_beta[sel] = beta * w[0]
+            # -- detection: the absorbed part lands in the pixel under the hit, if active area
+            absorbed = dr.maximum(beta - new_beta, 0.0)
+            pix, hit_active = self._pixel_index(si.p, part, is_det)
+            comp = mi.UInt32(1) if albedo else dr.select(scattered, mi.UInt32(2), mi.UInt32(0))
+            slot = (comp * n_cases + case) * self.n_pixels + pix
+            deposit = mi.Float64(weight * absorbed)
+            dr.scatter_reduce(dr.ReduceOp.Add, acc, deposit, slot, hit_active)
+            dr.scatter_reduce(dr.ReduceOp.Add, acc2, deposit * deposit, slot, hit_active)
+            scattered |= active & ~is_filter
+            beta = new_beta
+            depth += 1
+            active &= (beta > 0.0) & (depth < max_depth)
+            rr = active & (depth >= rr_depth)
+            q = dr.minimum(beta, 0.95)
+            survive = sampler.next_float32() < q
+            beta[rr] = dr.select(survive, beta / q, 0.0)
+            active &= beta > 0.0
+            ray = si.spawn_ray(si.to_world(wo))
+
+    def _pixel_index(self, p, part, is_det):
+        """Flat pixel index and whether ``p`` lies on a pixel's active area."""
+        pix = mi.UInt32(0)
+        ok = mi.Bool(False)
+        for k, det in enumerate(self.desc.detector):
+            inv = np.linalg.inv(det.to_world())
+            r, t = inv[:3, :3], inv[:3, 3]
+            lx = float(r[0, 0]) * p.x + float(r[0, 1]) * p.y + float(r[0, 2]) * p.z + float(t[0])
+            ly = float(r[1, 0]) * p.x + float(r[1, 1]) * p.y + float(r[1, 2]) * p.z + float(t[1])
+            fx = lx / det.pitch_x + det.cols / 2
+            fy = ly / det.pitch_y + det.rows / 2
+            col = dr.floor(fx)
+            row = dr.floor(fy)
+            inside = (col >= 0) & (col < det.cols) & (row >= 0) & (row < det.rows)
+            dx = (fx - col - 0.5) * det.pitch_x
+            dy = (fy - row - 0.5) * det.pitch_y
+            on_active = ((dr.abs(dx) <= det.active_width / 2)
+                         & (dr.abs(dy) <= det.active_height / 2))
+            sel = is_det & (part == k) & inside & on_active
+            flat = int(self.pixel_offsets[k]) + mi.UInt32(row) * det.cols + mi.UInt32(col)
+            pix = dr.select(sel, flat, pix)
+            ok |= sel
+        return pix, ok
