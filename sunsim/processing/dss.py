@@ -1,0 +1,401 @@
+"""Band-position algorithms for the slit digital sun sensor (SPEC §2.1).
+
+Every algorithm takes pixel profiles of shape ``(..., N)`` — raw DN (any integer dtype) or floats
+in any consistent unit — batched over the leading axes, and returns a :class:`BandEstimate` with
+one position per profile.
+
+Conventions
+-----------
+- **Pixel index origin.** Positions are in pixels, 0-based, with pixel ``i``'s *centre* at ``i``;
+  the array spans ``[-0.5, N - 0.5]``.
+- **Background and noise floor.** Each profile's background is its median and its noise σ is
+  ``1.4826 · MAD`` (median absolute deviation), floored at ``min_sigma``. The default floor is the
+  quantisation noise of one DN step, ``1/√12``, for integer frames and 0 for float frames. This
+  robust estimate assumes that the band lights fewer than half of the pixels.
+- **Detection.** A profile holds a band only if its peak exceeds ``background + detect_k_sigma·σ``
+  strictly. A dark, flat or saturated-flat profile therefore comes back ``valid=False`` with
+  position NaN, never a number that could be turned into an angle.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from difflib import get_close_matches
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from sunsim.errors import SunsimInputError
+
+#: MAD of a normal sample times this is its σ: 1 / Φ⁻¹(3/4).
+MAD_TO_SIGMA = 1.482602218505602
+#: Default detection gate, in units of the robust noise σ above the background.
+DEFAULT_DETECT_K_SIGMA = 5.0
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True, eq=False)
+class BandEstimate:
+    """Band positions of a batch of profiles.
+
+    Attributes:
+        position_px: float array of shape ``(...)``: band centre in pixels (pixel i's centre at i,
+            0-based); NaN wherever ``valid`` is False.
+        valid: bool array of shape ``(...)``: True where the profile held a detectable band and the
+            algorithm produced a finite position.
+    """
+
+    position_px: FloatArray
+    valid: NDArray[np.bool_]
+
+    def __post_init__(self) -> None:
+        pos = np.asarray(self.position_px, dtype=np.float64)
+        valid = np.asarray(self.valid, dtype=bool)
+        if pos.shape != valid.shape:
+            raise ValueError(f"position shape {pos.shape} differs from valid shape {valid.shape}")
+        valid = valid & np.isfinite(pos)
+        object.__setattr__(self, "position_px", np.where(valid, pos, np.nan))
+        object.__setattr__(self, "valid", valid)
+
+
+@dataclass(frozen=True)
+class Threshold:
+    """How a per-profile threshold is set.
+
+    Modes:
+        ``"fixed"``: ``value`` is the threshold itself, in the frame's unit (DN for raw frames).
+        ``"fraction"``: ``background + value · (peak − background)``, with ``0 ≤ value < 1``; on a
+            zero background this is the plain fraction of the peak.
+        ``"noise"``: ``background + value · σ``, with the robust median / MAD estimate.
+    """
+
+    mode: Literal["fixed", "fraction", "noise"]
+    value: float
+
+    def __post_init__(self) -> None:
+        if self.mode not in ("fixed", "fraction", "noise"):
+            raise SunsimInputError(
+                f"unknown threshold mode '{self.mode}'; use fixed, fraction or noise"
+            )
+        if not np.isfinite(self.value):
+            raise SunsimInputError(f"threshold value must be finite, got {self.value}")
+        if self.mode == "fraction" and not 0.0 <= self.value < 1.0:
+            raise SunsimInputError(f"peak fraction must be in [0, 1), got {self.value}")
+        if self.mode == "noise" and self.value < 0.0:
+            raise SunsimInputError(f"k_sigma must be >= 0, got {self.value}")
+
+    @classmethod
+    def fixed(cls, level: float) -> Threshold:
+        """A fixed threshold ``level`` in the frame's unit (DN for raw frames)."""
+        return cls("fixed", float(level))
+
+    @classmethod
+    def fraction_of_peak(cls, fraction: float) -> Threshold:
+        """``background + fraction · (peak − background)``; ``fraction`` is dimensionless."""
+        return cls("fraction", float(fraction))
+
+    @classmethod
+    def noise(cls, k_sigma: float) -> Threshold:
+        """``background + k_sigma · σ`` from the robust median / MAD estimate."""
+        return cls("noise", float(k_sigma))
+
+    def level(self, peak: FloatArray, background: FloatArray, sigma: FloatArray) -> FloatArray:
+        """The threshold per profile, shape ``(...)``, from per-profile peak, background and σ."""
+        if self.mode == "fixed":
+            return np.full_like(peak, self.value)
+        if self.mode == "fraction":
+            return background + self.value * (peak - background)
+        return background + self.value * sigma
+
+
+CENTROID_THRESHOLD = Threshold.noise(DEFAULT_DETECT_K_SIGMA)
+HALF_MAX_THRESHOLD = Threshold.fraction_of_peak(0.5)
+
+
+@dataclass(frozen=True, eq=False)
+class _Profiles:
+    values: FloatArray  # (..., N) float
+    background: FloatArray  # (...)
+    sigma: FloatArray  # (...)
+    peak_index: NDArray[np.intp]  # (...), first occurrence of the maximum
+    peak: FloatArray  # (...)
+    detected: NDArray[np.bool_]  # (...)
+
+    @property
+    def n_pixels(self) -> int:
+        return self.values.shape[-1]
+
+
+def _as_float_profiles(frame: ArrayLike, min_pixels: int) -> tuple[FloatArray, bool]:
+    arr = np.asarray(frame)
+    if arr.dtype == object or not (
+        np.issubdtype(arr.dtype, np.integer)
+        or np.issubdtype(arr.dtype, np.floating)
+        or arr.dtype == np.bool_
+    ):
+        raise SunsimInputError(f"frame must hold real numbers, got dtype {arr.dtype}")
+    if arr.ndim == 0 or arr.shape[-1] < min_pixels:
+        raise SunsimInputError(
+            f"frame must have shape (..., N) with N >= {min_pixels} pixels, got {arr.shape}"
+        )
+    values = arr.astype(np.float64)
+    if not np.all(np.isfinite(values)):
+        raise SunsimInputError("frame holds NaN or infinite pixel values")
+    return values, bool(np.issubdtype(arr.dtype, np.integer))
+
+
+def robust_background(
+    frame: ArrayLike, *, min_sigma: float | None = None
+) -> tuple[FloatArray, FloatArray]:
+    """Per-profile background (median) and noise σ (1.4826 · MAD, floored at ``min_sigma``).
+
+    Args:
+        frame: profiles of shape ``(..., N)``, DN or float.
+        min_sigma: floor on σ in the frame's unit; default 1/√12 (one-DN quantisation) for integer
+            frames and 0 for float frames.
+
+    Returns:
+        ``(background, sigma)``, each of shape ``(...)``, in the frame's unit.
+    """
+    values, is_int = _as_float_profiles(frame, 1)
+    return _background(values, is_int, min_sigma)
+
+
+def _background(
+    values: FloatArray, is_int: bool, min_sigma: float | None
+) -> tuple[FloatArray, FloatArray]:
+    background = np.median(values, axis=-1)
+    mad = np.median(np.abs(values - background[..., None]), axis=-1)
+    floor = (1.0 / np.sqrt(12.0) if is_int else 0.0) if min_sigma is None else float(min_sigma)
+    return background, np.maximum(MAD_TO_SIGMA * mad, floor)
+
+
+def _prepare(
+    frame: ArrayLike, detect_k_sigma: float, min_sigma: float | None, min_pixels: int = 1
+) -> _Profiles:
+    if not np.isfinite(detect_k_sigma) or detect_k_sigma < 0:
+        raise SunsimInputError(f"detect_k_sigma must be finite and >= 0, got {detect_k_sigma}")
+    values, is_int = _as_float_profiles(frame, min_pixels)
+    background, sigma = _background(values, is_int, min_sigma)
+    peak_index = np.argmax(values, axis=-1)
+    peak = np.take_along_axis(values, peak_index[..., None], axis=-1)[..., 0]
+    detected = peak > background + detect_k_sigma * sigma
+    return _Profiles(values, background, sigma, peak_index, peak, detected)
+
+
+def _threshold_spec(threshold: Threshold | float) -> Threshold:
+    if isinstance(threshold, Threshold):
+        return threshold
+    if isinstance(threshold, (int, float, np.integer, np.floating)) and not isinstance(
+        threshold, bool
+    ):
+        return Threshold.fixed(float(threshold))
+    raise SunsimInputError(f"threshold must be a Threshold or a number, got {threshold!r}")
+
+
+def max_pixel(
+    frame: ArrayLike,
+    *,
+    detect_k_sigma: float = DEFAULT_DETECT_K_SIGMA,
+    min_sigma: float | None = None,
+) -> BandEstimate:
+    """SUPARCO: "the maximum highlighted pixel" — the index of the brightest pixel.
+
+    Ties (a saturated or flat-topped band) resolve to the first brightest pixel, which is what
+    makes the error grow with band width at oblique incidence.
+
+    Args:
+        frame: profiles ``(..., N)``, DN or float.
+        detect_k_sigma: detection gate, in robust σ above the background.
+        min_sigma: floor on the robust σ, in the frame's unit (see module docstring).
+
+    Returns:
+        Integer-valued positions in pixels.
+    """
+    prof = _prepare(frame, detect_k_sigma, min_sigma)
+    return BandEstimate(prof.peak_index.astype(np.float64), prof.detected)
+
+
+def illuminated_centre(
+    frame: ArrayLike,
+    threshold: Threshold | float = HALF_MAX_THRESHOLD,
+    *,
+    detect_k_sigma: float = DEFAULT_DETECT_K_SIGMA,
+    min_sigma: float | None = None,
+) -> BandEstimate:
+    """Chum: the centre of the illuminated area, midpoint of the first and last lit pixels.
+
+    A pixel is lit when it exceeds the threshold strictly. Positions are multiples of 0.5 px.
+
+    Args:
+        frame: profiles ``(..., N)``, DN or float.
+        threshold: a :class:`Threshold`, or a number for a fixed threshold in the frame's unit;
+            default half of the peak above the background.
+        detect_k_sigma: detection gate, in robust σ above the background.
+        min_sigma: floor on the robust σ, in the frame's unit.
+    """
+    prof = _prepare(frame, detect_k_sigma, min_sigma)
+    level = _threshold_spec(threshold).level(prof.peak, prof.background, prof.sigma)
+    lit = prof.values > level[..., None]
+    first = np.argmax(lit, axis=-1)
+    last = prof.n_pixels - 1 - np.argmax(lit[..., ::-1], axis=-1)
+    return BandEstimate(0.5 * (first + last), prof.detected & lit.any(axis=-1))
+
+
+def thresholded_centroid(
+    frame: ArrayLike,
+    threshold: Threshold | float = CENTROID_THRESHOLD,
+    *,
+    detect_k_sigma: float = DEFAULT_DETECT_K_SIGMA,
+    min_sigma: float | None = None,
+) -> BandEstimate:
+    """Centre of gravity of ``(p − thr)`` over the pixels above ``thr``, over the whole profile.
+
+    Args:
+        frame: profiles ``(..., N)``, DN or float.
+        threshold: a :class:`Threshold`, or a number for a fixed threshold in the frame's unit;
+            default ``background + 5σ``.
+        detect_k_sigma: detection gate, in robust σ above the background.
+        min_sigma: floor on the robust σ, in the frame's unit.
+    """
+    prof = _prepare(frame, detect_k_sigma, min_sigma)
+    level = _threshold_spec(threshold).level(prof.peak, prof.background, prof.sigma)
+    weight = np.clip(prof.values - level[..., None], 0.0, None)
+    total = weight.sum(axis=-1)
+    index = np.arange(prof.n_pixels, dtype=np.float64)
+    position = (weight @ index) / np.where(total > 0, total, 1.0)
+    return BandEstimate(position, prof.detected & (total > 0))
+
+
+def windowed_centroid(
+    frame: ArrayLike,
+    half_width_px: int = 8,
+    *,
+    subtract_background: bool = True,
+    detect_k_sigma: float = DEFAULT_DETECT_K_SIGMA,
+    min_sigma: float | None = None,
+) -> BandEstimate:
+    """Centre of gravity in the window ``peak ± half_width_px`` around the brightest pixel.
+
+    The window is cut at the array ends. The robust background is subtracted first (unclipped, so
+    noise does not bias the centroid) unless ``subtract_background`` is False.
+
+    Args:
+        frame: profiles ``(..., N)``, DN or float.
+        half_width_px: window half-width W in pixels (integer ≥ 0); the window has 2W + 1 pixels.
+        subtract_background: subtract the per-profile median before weighting.
+        detect_k_sigma: detection gate, in robust σ above the background.
+        min_sigma: floor on the robust σ, in the frame's unit.
+    """
+    if int(half_width_px) != half_width_px or half_width_px < 0:
+        raise SunsimInputError(f"half_width_px must be an integer >= 0, got {half_width_px}")
+    prof = _prepare(frame, detect_k_sigma, min_sigma)
+    offsets = np.arange(-int(half_width_px), int(half_width_px) + 1)
+    cols = prof.peak_index[..., None] + offsets
+    inside = (cols >= 0) & (cols < prof.n_pixels)
+    cols = np.clip(cols, 0, prof.n_pixels - 1)
+    values = np.take_along_axis(prof.values, cols, axis=-1)
+    if subtract_background:
+        values = values - prof.background[..., None]
+    weight = np.where(inside, values, 0.0)
+    total = weight.sum(axis=-1)
+    position = (weight * cols).sum(axis=-1) / np.where(total > 0, total, 1.0)
+    return BandEstimate(position, prof.detected & (total > 0))
+
+
+def _three_points(prof: _Profiles) -> tuple[FloatArray, FloatArray, FloatArray, NDArray[np.bool_]]:
+    i = np.clip(prof.peak_index, 1, prof.n_pixels - 2)
+    cols = np.stack([i - 1, i, i + 1], axis=-1)
+    y = np.take_along_axis(prof.values, cols, axis=-1)
+    interior = (prof.peak_index > 0) & (prof.peak_index < prof.n_pixels - 1)
+    return y[..., 0], y[..., 1], y[..., 2], interior
+
+
+def _vertex_offset(y_m: FloatArray, y_0: FloatArray, y_p: FloatArray) -> FloatArray:
+    """Vertex of the parabola through (−1, y_m), (0, y_0), (1, y_p), clipped to ±0.5 px."""
+    curvature = y_m - 2.0 * y_0 + y_p
+    safe = np.where(curvature < 0, curvature, -1.0)
+    delta = np.where(curvature < 0, 0.5 * (y_m - y_p) / safe, 0.0)
+    return np.clip(delta, -0.5, 0.5)
+
+
+def parabolic_peak(
+    frame: ArrayLike,
+    *,
+    detect_k_sigma: float = DEFAULT_DETECT_K_SIGMA,
+    min_sigma: float | None = None,
+) -> BandEstimate:
+    """Vertex of the parabola through the brightest pixel and its two neighbours.
+
+    Exact for a parabolic peak; invariant to an additive background. A peak on the first or last
+    pixel (band not wholly on the array) is invalid.
+
+    Args:
+        frame: profiles ``(..., N)`` with N ≥ 3, DN or float.
+        detect_k_sigma: detection gate, in robust σ above the background.
+        min_sigma: floor on the robust σ, in the frame's unit.
+    """
+    prof = _prepare(frame, detect_k_sigma, min_sigma, min_pixels=3)
+    y_m, y_0, y_p, interior = _three_points(prof)
+    position = prof.peak_index + _vertex_offset(y_m, y_0, y_p)
+    return BandEstimate(position, prof.detected & interior)
+
+
+def gaussian_peak(
+    frame: ArrayLike,
+    *,
+    detect_k_sigma: float = DEFAULT_DETECT_K_SIGMA,
+    min_sigma: float | None = None,
+) -> BandEstimate:
+    """Three-point Gaussian fit: the parabolic vertex of the log of the background-free values.
+
+    Exact for point samples of a Gaussian on the estimated background. Where a neighbour is not
+    above the background (log undefined) it falls back to the parabolic vertex of the raw values.
+    A peak on the first or last pixel is invalid.
+
+    Args:
+        frame: profiles ``(..., N)`` with N ≥ 3, DN or float.
+        detect_k_sigma: detection gate, in robust σ above the background.
+        min_sigma: floor on the robust σ, in the frame's unit.
+    """
+    prof = _prepare(frame, detect_k_sigma, min_sigma, min_pixels=3)
+    y_m, y_0, y_p, interior = _three_points(prof)
+    bg = prof.background
+    positive = (y_m > bg) & (y_0 > bg) & (y_p > bg)
+
+    def log_above(y: FloatArray) -> FloatArray:
+        return np.log(np.where(positive, y - bg, 1.0))
+
+    delta = np.where(
+        positive,
+        _vertex_offset(log_above(y_m), log_above(y_0), log_above(y_p)),
+        _vertex_offset(y_m, y_0, y_p),
+    )
+    return BandEstimate(prof.peak_index + delta, prof.detected & interior)
+
+
+BandAlgorithm = Callable[..., BandEstimate]
+
+#: Built-in band algorithms by stable name.
+ALGORITHMS: dict[str, BandAlgorithm] = {
+    "max-pixel": max_pixel,
+    "chum-centre": illuminated_centre,
+    "threshold-centroid": thresholded_centroid,
+    "window-centroid": windowed_centroid,
+    "parabolic": parabolic_peak,
+    "gaussian": gaussian_peak,
+}
+
+
+def get_algorithm(name: str) -> BandAlgorithm:
+    """The built-in band algorithm called ``name``; an unknown name is a one-line input error."""
+    try:
+        return ALGORITHMS[name]
+    except (KeyError, TypeError):
+        pass
+    hint = get_close_matches(str(name), list(ALGORITHMS), n=1)
+    more = f"; did you mean '{hint[0]}'?" if hint else f"; choose from {', '.join(ALGORITHMS)}"
+    raise SunsimInputError(f"unknown band algorithm '{name}'{more}")
