@@ -22,9 +22,10 @@ app = typer.Typer(
 
 def _register() -> None:
     # Command modules import heavy libraries lazily inside their commands, so --help stays fast.
-    from sunsim.cli import scene
+    from sunsim.cli import render, scene
 
     scene.register(app)
+    render.register(app)
     # (further command modules register here)
 
 

@@ -14,6 +14,7 @@ Components: 0 = direct sun (unscattered), 1 = Earth albedo (all paths), 2 = stra
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -103,8 +104,12 @@ class LightTracer:
                 zip(self.built.materials, self.built.bsdfs, strict=True))
             if self.desc.material(name).kind != "dielectric"]
 
-    def render(self, cases: list[Case], settings: RenderSettings) -> RawTally:
-        """Trace every case in one batched launch (chunked for memory); returns the tallies."""
+    def render(self, cases: list[Case], settings: RenderSettings,
+               progress: Callable[[int, int], None] | None = None) -> RawTally:
+        """Trace every case in one batched launch (chunked for memory); returns the tallies.
+
+        ``progress(done, total)`` is called after each chunk with ray counts.
+        """
         n_cases = len(cases)
         size = len(COMPONENTS) * n_cases * self.n_pixels
         acc = dr.zeros(mi.Float64, size)
@@ -118,6 +123,8 @@ class LightTracer:
         earth = self.desc.earth
         if earth is not None and settings.albedo_rays > 0 and "albedo" in settings.components:
             passes.append((True, settings.albedo_rays))
+        grand_total = sum(per_case for _, per_case in passes) * n_cases
+        done = 0
         for albedo, per_case in passes:
             nadirs = np.array([c.nadir or earth.nadir_vector() for c in cases]
                               if albedo else [(0.0, 0.0, 1.0)] * n_cases, float)
@@ -132,6 +139,9 @@ class LightTracer:
                 self._launch(acc, acc2, start, count, per_case, sun_arr, nadir_arr,
                              albedo, earth, settings)
                 dr.eval(acc, acc2)
+                done += count
+                if progress is not None:
+                    progress(done, grand_total)
         shape = (len(COMPONENTS), n_cases, self.n_pixels)
         return RawTally(acc.numpy().reshape(shape), acc2.numpy().reshape(shape), rays)
 

@@ -1,0 +1,113 @@
+"""``sunsim render``: one sun (and Earth) configuration onto the pixel grids, as EXR and PNG."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import numpy as np
+import typer
+
+from sunsim.errors import SunsimInputError
+
+
+def parse_vector(text: str, option: str) -> tuple[float, float, float]:
+    """``"X,Y,Z"`` -> a unit 3-vector; one-line error otherwise."""
+    import math
+
+    try:
+        v = tuple(float(p) for p in text.split(","))
+    except ValueError:
+        raise SunsimInputError(f"expected three numbers X,Y,Z, got '{text}'",
+                               field=option) from None
+    if len(v) != 3 or not all(math.isfinite(c) for c in v) or not any(v):
+        raise SunsimInputError(f"expected a finite non-zero vector X,Y,Z, got '{text}'",
+                               field=option)
+    n = math.sqrt(sum(c * c for c in v))
+    return tuple(c / n for c in v)
+
+
+def render_command(
+    scene: Annotated[str, typer.Argument(help="Preset name or scene TOML file.")],
+    alpha: Annotated[float | None, typer.Option(help="Projected sun angle α (deg).")] = None,
+    beta: Annotated[float | None, typer.Option(help="Projected sun angle β (deg).")] = None,
+    sun: Annotated[str | None, typer.Option(help="Sun unit vector X,Y,Z (sensor frame).")] = None,
+    earth_nadir: Annotated[str | None, typer.Option(
+        help="Add Earth albedo: nadir vector X,Y,Z towards the Earth's centre.")] = None,
+    albedo: Annotated[float, typer.Option(help="Earth albedo (0-1).")] = 0.3,
+    altitude_km: Annotated[float, typer.Option(help="Orbit altitude (km).")] = 500.0,
+    rays: Annotated[int, typer.Option(help="Sun rays launched.", min=1)] = 1_000_000,
+    albedo_rays: Annotated[int, typer.Option(help="Earth rays launched.", min=0)] = 1_000_000,
+    seed: Annotated[int, typer.Option(help="Random seed (same seed, same bits).", min=0)] = 0,
+    max_depth: Annotated[int, typer.Option(help="Surface interactions per ray.", min=1)] = 8,
+    output: Annotated[Path | None, typer.Option("-o", "--output",
+                                                help="EXR path (PNG written beside it).")] = None,
+) -> None:
+    """Render irradiance onto the pixel grids; write an EXR and a PNG preview."""
+    from rich.console import Console
+    from rich.progress import BarColumn, Progress, TimeRemainingColumn
+
+    from sunsim.processing.dss import thresholded_centroid
+    from sunsim.renders.exr import write_exr
+    from sunsim.renders.preview import plot_frame
+    from sunsim.renders.render import Renderer, sun_vector
+    from sunsim.scenes.loading import load
+
+    desc = load(scene)
+    if sun is not None and (alpha is not None or beta is not None):
+        raise SunsimInputError("give either --alpha/--beta or --sun, not both", field="--sun")
+    if sun is not None:
+        s = parse_vector(sun, "--sun")
+    elif alpha is not None or beta is not None:
+        for name, v in (("--alpha", alpha), ("--beta", beta)):
+            if v is not None and not -90.0 < v < 90.0:
+                raise SunsimInputError(f"must lie in (-90, 90) degrees, got {v}", field=name)
+        s = sun_vector(alpha or 0.0, beta or 0.0)
+    else:
+        s = tuple(desc.sun.vector())
+    updates = {"sun.direction": list(s), "sun.alpha_deg": None, "sun.beta_deg": None}
+    if earth_nadir is not None:
+        updates["earth"] = {"nadir": list(parse_vector(earth_nadir, "--earth-nadir")),
+                            "albedo": albedo, "altitude_km": altitude_km}
+    desc = desc.with_updates(updates)
+    output = output or Path("renders") / f"{desc.name}.exr"
+    console = Console()
+    if desc.sun_below_horizon():
+        console.print("[yellow]sun below the sensor horizon: a dark scene[/]")
+    renderer = Renderer(desc)
+    with Progress("[progress.description]{task.description}", BarColumn(),
+                  "{task.completed:,}/{task.total:,} rays", TimeRemainingColumn(),
+                  console=console, transient=True) as bar:
+        task = bar.add_task("rendering", total=1)
+        frame = renderer.render(
+            [s], rays=rays, albedo_rays=albedo_rays if desc.earth else 0, seed=seed,
+            max_depth=max_depth,
+            progress=lambda done, total: bar.update(task, completed=done, total=total))
+    write_exr(frame, output)
+    markers = {}
+    for det in frame.detectors:
+        total = det.total_w()[0]
+        peak = np.unravel_index(int(np.argmax(total)), total.shape)
+        if total.shape[0] == 1:
+            est = thresholded_centroid(total[0].astype(float), 0.05 * float(total.max()))
+            centre = float(est.position_px) if bool(est.valid) else float("nan")
+            markers[det.label] = (centre,)
+            where = f"band centre {centre:.3f} px"
+        else:
+            w = np.clip(total - 0.05 * total.max(), 0, None)
+            rr, cc = np.indices(w.shape)
+            tot = w.sum()
+            cy, cx = ((rr * w).sum() / tot, (cc * w).sum() / tot) if tot > 0 else (np.nan,) * 2
+            markers[det.label] = (float(cx), float(cy))
+            where = f"spot centre (col {cx:.2f}, row {cy:.2f})"
+        parts = ", ".join(f"{c} {det.power_w[i, 0].sum():.4g} W"
+                          for i, c in enumerate(("direct", "albedo", "stray")))
+        console.print(f"[bold]{det.label}[/]: peak pixel {tuple(int(p) for p in peak)}, "
+                      f"{where}; {parts}")
+    png = plot_frame(frame, output.with_suffix(".png"), markers=markers)
+    console.print(f"wrote {output} and {png}")
+
+
+def register(app: typer.Typer) -> None:
+    app.command("render")(render_command)
+

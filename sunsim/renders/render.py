@@ -1,0 +1,50 @@
+"""The rendering API: a sensor description and source cases in, a :class:`Frame` out."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from sunsim.renders.frame import Frame, frame_from_tally
+from sunsim.scenes.model import SensorDescription
+
+
+def sun_vector(alpha_deg: float, beta_deg: float) -> tuple[float, float, float]:
+    """Unit sun vector from projected angles: S ∝ (tan α, tan β, 1)."""
+    v = np.array([math.tan(math.radians(alpha_deg)), math.tan(math.radians(beta_deg)), 1.0])
+    return tuple(float(c) for c in v / np.linalg.norm(v))
+
+
+class Renderer:
+    """Builds a sensor's Mitsuba scene once and renders any batch of cases on it."""
+
+    def __init__(self, desc: SensorDescription) -> None:
+        from sunsim.renders.tracer import LightTracer
+        from sunsim.scenes.mitsuba_scene import build_scene
+
+        self.description = desc
+        self.tracer = LightTracer(build_scene(desc))
+
+    def render(self, suns: Sequence[Sequence[float]] | None = None,
+               nadirs: Sequence[Sequence[float]] | None = None, *, rays: int = 100_000,
+               albedo_rays: int = 0, seed: int = 0, max_depth: int = 8,
+               margin_mm: float = 0.01, chunk_rays: int = 1 << 20,
+               progress: Callable[[int, int], None] | None = None) -> Frame:
+        """Render cases (sun unit vectors, default the scene's sun) in one batched launch.
+
+        ``rays``/``albedo_rays`` are per case; ``albedo_rays > 0`` needs an ``[earth]`` section.
+        """
+        from sunsim.renders.tracer import Case, RenderSettings
+
+        if suns is None:
+            suns = [tuple(self.description.sun.vector())]
+        cases = [Case(tuple(float(c) for c in s / np.linalg.norm(s)),
+                      None if nadirs is None else tuple(float(c) for c in nadirs[i]))
+                 for i, s in enumerate(np.asarray(suns, float))]
+        settings = RenderSettings(rays=rays, albedo_rays=albedo_rays, seed=seed,
+                                  max_depth=max_depth, margin_mm=margin_mm,
+                                  chunk_rays=chunk_rays)
+        tally = self.tracer.render(cases, settings, progress)
+        return frame_from_tally(self.description, tally, cases, settings)
