@@ -1,0 +1,74 @@
+"""Quadrant photodiode, Earth albedo and stray light against closed forms and ratios."""
+
+import math
+
+import numpy as np
+from conftest import IDEAL
+
+from sunsim.optics.analytic import albedo_irradiance_subsolar, qpd_pinhole_powers
+from sunsim.optics.sun import SunModel
+from sunsim.renders.render import sun_vector
+from sunsim.scenes import presets
+
+Z_LIMIT = 4.5
+
+
+def test_quadrant_powers_match_circle_rectangle_areas(renderer_cache):
+    desc = presets.load("horyu4-qpd-d1.5-h1.73").with_updates(
+        {**IDEAL, "detector[0].material": "absorber", "mask.thickness": 0.001})
+    suns = [sun_vector(0.0, 0.0), sun_vector(12.0, -7.0)]
+    frame = renderer_cache(desc).render(suns, rays=120_000, seed=21)
+    det = frame.detector("qpd")
+    for k, s in enumerate(suns):
+        grid = det.power_w[0, k].astype(float)
+        err = det.stderr_w[0, k].astype(float)
+        measured = np.array([grid[1, 0], grid[1, 1], grid[0, 1], grid[0, 0]])  # A, B, C, D
+        sigma = np.array([err[1, 0], err[1, 1], err[0, 1], err[0, 0]])
+        expected = qpd_pinhole_powers(np.array(s), diameter_mm=1.5, height_mm=1.73,
+                                      sun=SunModel.from_scene(desc.sun))
+        assert np.all(np.abs(measured - expected) < Z_LIMIT * sigma + 2e-3 * expected), k
+    # Dead gaps collect nothing: the total is the spot area on the active elements only.
+    spot = 1361.0 * math.pi * 0.75**2 * 1e-6
+    assert det.power_w[0, 0].sum() < 0.85 * spot
+
+
+def test_open_detector_sees_the_view_factor_of_a_fully_lit_earth(renderer_cache):
+    desc = presets.load("horyu4-qpd-d1.5-h1.73").with_updates({
+        **IDEAL, "housing": None, "detector": [{
+            "label": "open", "rows": 1, "cols": 1, "pitch_x": 1.0, "pitch_y": 1.0,
+            "active_width": 1.0, "active_height": 1.0, "material": "absorber"}],
+        "mask.size": [40.0, 40.0], "mask.height": 0.5, "mask.thickness": 0.001,
+        "mask.openings": [{"kind": "pinhole", "diameter": 30.0}],
+        "earth": {"nadir": [0.0, 0.0, 1.0], "albedo": 0.3, "altitude_km": 500.0},
+        "sun.alpha_deg": None, "sun.beta_deg": None, "sun.direction": [0.0, 0.0, -1.0]})
+    frame = renderer_cache(desc).render([(0.0, 0.0, -1.0)], rays=1000, albedo_rays=200_000,
+                                        seed=23)
+    det = frame.detector("open")
+    assert det.power_w[0].sum() == 0.0  # the Sun is behind the sensor
+    measured, sigma = float(det.power_w[1, 0].sum()), float(det.stderr_w[1, 0].sum())
+    rho = desc.earth.angular_radius_rad()
+    expected = albedo_irradiance_subsolar(0.3, 1361.0, rho) * 1.0e-6  # W on 1 mm²
+    assert abs(measured - expected) < Z_LIMIT * sigma + 1e-3 * expected, (measured, expected)
+
+
+def test_stray_light_scales_with_the_underside_reflectance(renderer_cache):
+    """Stray light off a bare-silicon detector returns via the mask underside; a black
+    underside cuts it by the reflectance ratio (single-bounce dominated)."""
+    base = presets.load("horyu4-qpd-d1.5-h3.15").with_updates({
+        **IDEAL, "detector[0].material": "bare-silicon",
+        "materials": {"white": {"kind": "diffuse", "reflectance": 0.5},
+                      "grey": {"kind": "diffuse", "reflectance": 0.05}}})
+    stray = {}
+    for name in ("white", "grey"):
+        desc = base.with_updates({"mask.underside_material": name})
+        frame = renderer_cache(desc).render([sun_vector(5.0, 0.0)], rays=200_000, seed=29)
+        det = frame.detector("qpd")
+        stray[name] = (float(det.power_w[2, 0].sum()),
+                       math.sqrt(float((det.stderr_w[2, 0].astype(float) ** 2).sum())),
+                       float(det.power_w[0, 0].sum()))
+    (w, sw, direct), (g, sg, _) = stray["white"], stray["grey"]
+    assert w > 20 * sw  # clearly present
+    assert w > 1e-3 * direct
+    ratio, sigma = g / w, (g / w) * math.hypot(sw / w, sg / g)
+    # second bounces (∝ R²) make the ratio fall slightly below 0.1; allow 10 %
+    assert abs(ratio - 0.1) < Z_LIMIT * sigma + 0.01, (ratio, sigma)
