@@ -26,6 +26,7 @@ def _register() -> None:
 
     scene.register(app)
     render.register(app)
+    from sunsim.cli import accuracy; accuracy.register(app)  # noqa: E702, I001
     # (further command modules register here)
 
 

@@ -1,0 +1,98 @@
+"""``sunsim accuracy SCENE`` and ``sunsim demo``: the accuracy-prediction workflow (SPEC §5)."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from sunsim.errors import SunsimInputError
+
+DEMO_SCENE = "suparco-dss"
+
+
+def run_and_report(scene: str, *, rays: int, step: float, fov: float | None, repeats: int,
+                   grid: int, algorithms: list[str] | None, seed: int,
+                   output: Path | None) -> None:
+    """Run the workflow with rich progress bars and print the score table."""
+    from rich.console import Console
+    from rich.progress import BarColumn, Progress, TaskProgressColumn, TimeElapsedColumn
+    from rich.table import Table
+
+    from sunsim.validate.accuracy import AccuracyConfig, accuracy
+
+    cfg = AccuracyConfig(rays=rays, step_deg=step, fov_deg=fov, repeats=repeats, grid=grid,
+                         algorithms=tuple(algorithms) if algorithms else None, seed=seed)
+    console = Console()
+    start = time.perf_counter()
+    with Progress("[progress.description]{task.description}", BarColumn(),
+                  TaskProgressColumn(), TimeElapsedColumn(), console=console,
+                  transient=True) as bar:
+        tasks: dict[str, int] = {}
+
+        def progress(stage: str, done: int, total: int) -> None:
+            if stage not in tasks:
+                tasks[stage] = bar.add_task(stage, total=max(total, 1))
+            bar.update(tasks[stage], completed=done, total=max(total, 1))
+
+        ds = accuracy(scene, cfg, output=str(output) if output else None, progress=progress)
+    elapsed = time.perf_counter() - start
+    table = Table(title=f"{ds.attrs['scene']}: angle error (deg) over ±{ds.attrs['fov_deg']:.1f}°"
+                        f", {ds.sizes['case']} directions × {ds.sizes['repeat']} noise repeats")
+    for col in ("algorithm", "solver", "mean", "RMS", "3σ (3·RMS)", "max", "valid",
+                f"usable FOV (<{ds.attrs['threshold_deg']}°)", "CRB eff. α/β", "dark"):
+        table.add_column(col, justify="left" if col in ("algorithm", "solver") else "right")
+    for alg in ds["algorithm"].values:
+        eff = ds["crb_efficiency"].sel(algorithm=alg).values
+        for solver in ds["solver"].values:
+            row = ds.sel(algorithm=alg, solver=solver)
+            table.add_row(
+                str(alg), str(solver), f"{float(row['mean_deg']):.3f}",
+                f"{float(row['rms_deg']):.3f}", f"{float(row['three_sigma_deg']):.3f}",
+                f"{float(row['max_deg']):.3f}", f"{float(row['valid_fraction']):.0%}",
+                f"±{float(row['usable_fov_deg']):.1f}°", "/".join(f"{e:.2g}" for e in eff),
+                "[red]ANGLE[/]" if bool(row["dark_reported_valid"]) else "invalid")
+    console.print(table)
+    console.print("3σ = 3 × RMS of the angle between true and estimated sun vectors; CRB eff. = "
+                  "median CRB / var(position) over noise repeats.")
+    console.print(f"wrote {ds.attrs.get('outputs', '')}")
+    console.print(f"finished in {elapsed:.1f} s")
+
+
+def accuracy_command(
+    scene: Annotated[str, typer.Argument(help="Preset name or scene TOML file.")],
+    rays: Annotated[int, typer.Option(help="Sun rays per direction.")] = 20_000,
+    step: Annotated[float, typer.Option(help="Calibration sweep step (deg).")] = 1.0,
+    fov: Annotated[float | None, typer.Option(
+        help="FOV half-width (deg); default: the design's geometric FOV.")] = None,
+    repeats: Annotated[int, typer.Option(help="Noisy frames per direction.")] = 3,
+    grid: Annotated[int, typer.Option(help="Test directions per axis (grid × grid).")] = 11,
+    algorithm: Annotated[list[str] | None, typer.Option(
+        "--algorithm", help="Algorithm or plug-in 'pkg.mod:func' (repeatable); default all.")
+    ] = None,
+    seed: Annotated[int, typer.Option(help="Master random seed.")] = 0,
+    output: Annotated[Path | None, typer.Option(
+        "-o", "--output", help="Output folder (default renders/accuracy/<scene>/).")] = None,
+) -> None:
+    """Predict accuracy: calibrate on a simulated bench, test over the FOV, score algorithms."""
+    run_and_report(scene, rays=rays, step=step, fov=fov, repeats=repeats, grid=grid,
+                   algorithms=algorithm, seed=seed, output=output)
+
+
+def demo_command(
+    rays: Annotated[int, typer.Option(help="Sun rays per direction.")] = 20_000,
+    output: Annotated[Path | None, typer.Option("-o", "--output", help="Output folder.")] = None,
+) -> None:
+    """Accuracy of the SUPARCO DSS with modest ray counts (a few minutes on 2 cores)."""
+    if rays < 1:
+        raise SunsimInputError(f"must be >= 1, got {rays}", field="--rays")
+    run_and_report(DEMO_SCENE, rays=rays, step=1.0, fov=None, repeats=3, grid=11,
+                   algorithms=None, seed=0, output=output)
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``accuracy`` and ``demo`` to the CLI."""
+    app.command("accuracy")(accuracy_command)
+    app.command("demo")(demo_command)

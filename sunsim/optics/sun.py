@@ -1,0 +1,277 @@
+"""The Sun as a finite, limb-darkened disk (SPEC §4, Sun).
+
+Angles are in radians throughout this module. Offsets from the disk centre are taken in the
+tangent plane of the sky (gnomonic coordinates); over a disk of 0.27° the difference between an
+angular distance and its tangent is below 10⁻⁵ relative.
+
+Limb-darkening laws, with μ the cosine of the emergence angle on the solar surface and
+``μ = sqrt(1 − (r/R)²)`` at angular distance ``r`` from the disk centre (``R`` the angular
+radius):
+
+- ``none``:      I(μ)/I(1) = 1
+- ``linear``:    I(μ)/I(1) = 1 − u(1 − μ)
+- ``quadratic``: I(μ)/I(1) = 1 − a(1 − μ) − b(1 − μ)²
+- ``power``:     I(μ)/I(1) = μ^α
+
+Every law is written as a sum of power terms ``Σ t_k μ^{p_k}``, which gives closed forms for the
+disk flux, the radial CDF and the line spread function (LSF): for one term,
+``∫ (1 − ξ² − η²)^{p/2} dη = B(½, p/2 + 1) (1 − ξ²)^{(p+1)/2}``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+from scipy.special import beta as beta_fn
+from scipy.special import hyp2f1
+
+if TYPE_CHECKING:
+    from sunsim.scenes.model import Sun
+
+ANGULAR_RADIUS_1AU_DEG = 0.2666  # solar angular radius at 1 AU (SPEC §4)
+TSI_1AU_W_M2 = 1361.0  # total solar irradiance at 1 AU (SPEC §4)
+LIMB_LAWS = ("none", "linear", "quadratic", "power")
+
+
+def limb_terms(law: str, coefficients: tuple[float, ...] = ()) -> tuple[np.ndarray, np.ndarray]:
+    """The law as power terms: arrays ``(t_k, p_k)`` with I(μ)/I(1) = Σ t_k μ^{p_k}.
+
+    Raises ``ValueError`` for an unknown law, a wrong coefficient count, or an intensity that is
+    negative somewhere on the disk.
+    """
+    needed = {"none": 0, "linear": 1, "quadratic": 2, "power": 1}
+    if law not in needed:
+        raise ValueError(f"unknown limb-darkening law '{law}'; choose from {LIMB_LAWS}")
+    if len(coefficients) != needed[law]:
+        raise ValueError(f"'{law}' takes {needed[law]} coefficient(s), got {len(coefficients)}")
+    if law == "none":
+        t, p = [1.0], [0.0]
+    elif law == "linear":
+        (u,) = coefficients
+        t, p = [1.0 - u, u], [0.0, 1.0]
+    elif law == "quadratic":
+        a, b = coefficients
+        t, p = [1.0 - a - b, a + 2.0 * b, -b], [0.0, 1.0, 2.0]
+    else:
+        (alpha,) = coefficients
+        if alpha < 0.0:
+            raise ValueError("power-law exponent must be >= 0")
+        t, p = [1.0], [float(alpha)]
+    t_arr, p_arr = np.asarray(t, dtype=float), np.asarray(p, dtype=float)
+    mu = np.linspace(0.0, 1.0, 1001)
+    if np.any(_eval_terms(t_arr, p_arr, mu) < -1e-12):
+        raise ValueError(f"limb-darkening law '{law}' {coefficients} is negative on the disk")
+    return t_arr, p_arr
+
+
+def _eval_terms(t: np.ndarray, p: np.ndarray, mu: np.ndarray) -> np.ndarray:
+    mu = np.asarray(mu, dtype=float)
+    return np.sum(t * np.power(mu[..., None], p), axis=-1)
+
+
+@dataclass(frozen=True)
+class SunModel:
+    """The solar disk seen from the sensor.
+
+    Parameters
+    ----------
+    direction:
+        Unit vector from the sensor towards the Sun's centre (sensor frame).
+    distance_au:
+        Sun distance (AU); the angular radius scales as 1/r and the irradiance as 1/r².
+    limb_darkening, limb_coefficients:
+        Law name and its coefficients (see the module docstring).
+    irradiance_override_w_m2:
+        If given, the irradiance at the sensor (W/m²), used instead of 1361/r².
+    """
+
+    direction: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    distance_au: float = 1.0
+    limb_darkening: str = "linear"
+    limb_coefficients: tuple[float, ...] = (0.6,)
+    irradiance_override_w_m2: float | None = None
+
+    def __post_init__(self) -> None:
+        v = np.asarray(self.direction, dtype=float)
+        norm = float(np.linalg.norm(v))
+        if v.shape != (3,) or norm == 0.0:
+            raise ValueError("direction must be a non-zero 3-vector")
+        if self.distance_au <= 0.0:
+            raise ValueError("distance_au must be positive")
+        object.__setattr__(self, "direction", tuple(float(c) for c in v / norm))
+        object.__setattr__(self, "limb_coefficients", tuple(self.limb_coefficients))
+        limb_terms(self.limb_darkening, self.limb_coefficients)
+
+    @classmethod
+    def from_scene(cls, sun: Sun) -> SunModel:
+        """Build from the ``[sun]`` section of a scene description."""
+        return cls(
+            direction=tuple(sun.vector()),
+            distance_au=sun.distance_au,
+            limb_darkening=sun.limb_darkening,
+            limb_coefficients=tuple(sun.limb_coefficients),
+            irradiance_override_w_m2=sun.irradiance_w_m2,
+        )
+
+    # ------------------------------------------------------------------ radiometry
+    @property
+    def vector(self) -> np.ndarray:
+        """Unit vector towards the Sun (sensor frame)."""
+        return np.asarray(self.direction)
+
+    @property
+    def angular_radius_rad(self) -> float:
+        """Angular radius of the disk (rad): 0.2666° at 1 AU, scaling as 1/r."""
+        return math.radians(ANGULAR_RADIUS_1AU_DEG) / self.distance_au
+
+    @property
+    def irradiance_w_m2(self) -> float:
+        """Irradiance on a surface facing the Sun (W/m²): 1361/r² unless overridden."""
+        if self.irradiance_override_w_m2 is not None:
+            return float(self.irradiance_override_w_m2)
+        return TSI_1AU_W_M2 / self.distance_au**2
+
+    @property
+    def _terms(self) -> tuple[np.ndarray, np.ndarray]:
+        return limb_terms(self.limb_darkening, self.limb_coefficients)
+
+    def intensity(self, mu: np.ndarray) -> np.ndarray:
+        """Limb-darkening law I(μ)/I(1) (dimensionless) for μ in [0, 1]."""
+        t, p = self._terms
+        return _eval_terms(t, p, np.clip(mu, 0.0, 1.0))
+
+    def mu_of_r(self, r_rad: np.ndarray) -> np.ndarray:
+        """μ at angular distance ``r_rad`` (rad) from the disk centre; NaN outside the disk."""
+        rho2 = (np.asarray(r_rad, dtype=float) / self.angular_radius_rad) ** 2
+        return np.where(rho2 <= 1.0, np.sqrt(np.clip(1.0 - rho2, 0.0, None)), np.nan)
+
+    def _flux_integral(self) -> float:
+        """∫₀¹ I(μ) μ dμ; the disk's flux is 2π R² times this (in units of I(1))."""
+        t, p = self._terms
+        return float(np.sum(t / (p + 2.0)))
+
+    def radial_profile(self, r_rad: np.ndarray) -> np.ndarray:
+        """Intensity relative to the disk centre, I(μ(r))/I(1); 0 outside the disk."""
+        mu = self.mu_of_r(r_rad)
+        return np.where(np.isnan(mu), 0.0, self.intensity(np.nan_to_num(mu)))
+
+    def normalised_profile(self, r_rad: np.ndarray) -> np.ndarray:
+        """Radiance distribution over the sky (1/sr), normalised to unit integral.
+
+        ``∫∫ profile(sqrt(x² + y²)) dx dy = 1`` over tangent-plane offsets (rad): the fraction
+        of the irradiance from a small solid angle is ``profile · dΩ``.
+        """
+        norm = 2.0 * math.pi * self.angular_radius_rad**2 * self._flux_integral()
+        return self.radial_profile(r_rad) / norm
+
+    def mean_square_radius_rad2(self) -> float:
+        """Flux-weighted ⟨r²⟩ over the disk (rad²), closed form: R²(1 − ∫Iμ³/∫Iμ)."""
+        t, p = self._terms
+        third = float(np.sum(t / (p + 4.0)))
+        return self.angular_radius_rad**2 * (1.0 - third / self._flux_integral())
+
+    # ------------------------------------------------------------------ sampling
+    def radial_cdf(self, r_rad: np.ndarray) -> np.ndarray:
+        """CDF of the angular distance r (rad) for the pdf ∝ I(μ(r))·r, closed form."""
+        t, p = self._terms
+        rho = np.clip(np.asarray(r_rad, dtype=float) / self.angular_radius_rad, 0.0, 1.0)
+        m = np.sqrt(1.0 - rho**2)
+        part = np.sum(t * (1.0 - np.power(m[..., None], p + 2.0)) / (p + 2.0), axis=-1)
+        return np.clip(part / self._flux_integral(), 0.0, 1.0)
+
+    def radial_cdf_table(self, n: int = 256) -> tuple[np.ndarray, np.ndarray]:
+        """Tabulated radial CDF for inverse-CDF sampling of the disk.
+
+        Returns ``(r_grid_rad, cdf)``: ``n`` radii uniformly spaced on [0, R] (rad) and the CDF
+        of the pdf ∝ I(μ(r))·r there, with ``cdf[0] = 0`` and ``cdf[-1] = 1`` exactly and
+        non-decreasing. Sample ``r = interp(u, cdf, r_grid)`` with ``u ~ U(0, 1)`` and a
+        uniform azimuth.
+        """
+        if n < 2:
+            raise ValueError("n must be at least 2")
+        r = np.linspace(0.0, self.angular_radius_rad, n)
+        cdf = np.maximum.accumulate(self.radial_cdf(r))
+        cdf[0], cdf[-1] = 0.0, 1.0
+        return r, cdf
+
+    def sample_offsets(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        """``n`` tangent-plane offsets (rad), shape (n, 2), distributed as the disk radiance.
+
+        Uses the inverse of the closed-form radial CDF (bisection to machine precision).
+        """
+        u = rng.random(n)
+        lo = np.zeros(n)
+        hi = np.full(n, self.angular_radius_rad)
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            below = self.radial_cdf(mid) < u
+            lo, hi = np.where(below, mid, lo), np.where(below, hi, mid)
+        r = 0.5 * (lo + hi)
+        phi = rng.random(n) * 2.0 * math.pi
+        return np.stack([r * np.cos(phi), r * np.sin(phi)], axis=-1)
+
+    def disk_quadrature(self, n_mu: int = 12, n_phi: int = 24) -> tuple[np.ndarray, np.ndarray]:
+        """Quadrature over the disk: offsets (rad), shape (n_mu·n_phi, 2), and weights summing
+        to 1, so that ``Σ w f(offset)`` is the radiance-weighted mean of ``f``.
+
+        Gauss–Legendre in μ (the substitution ρ dρ = −μ dμ removes the limb's square-root
+        singularity) times the periodic trapezoid rule in azimuth.
+        """
+        x, w = np.polynomial.legendre.leggauss(n_mu)
+        mu = 0.5 * (x + 1.0)
+        w_mu = 0.5 * w * self.intensity(mu) * mu
+        rho = np.sqrt(1.0 - mu**2) * self.angular_radius_rad
+        phi = (np.arange(n_phi) + 0.5) * 2.0 * math.pi / n_phi
+        off = np.stack(
+            [np.outer(rho, np.cos(phi)).ravel(), np.outer(rho, np.sin(phi)).ravel()], axis=-1
+        )
+        weights = np.repeat(w_mu, n_phi)
+        return off, weights / weights.sum()
+
+    # ------------------------------------------------------------------ line spread
+    def _lsf_coefficients(self) -> tuple[np.ndarray, np.ndarray]:
+        """LSF in units of ξ = x/R: ℓ(ξ) = Σ c_k (1 − ξ²)^{q_k}, integrating to 1."""
+        t, p = self._terms
+        c = t * beta_fn(0.5, p / 2.0 + 1.0) / (2.0 * math.pi * self._flux_integral())
+        return c, (p + 1.0) / 2.0
+
+    def lsf(self, x_rad: np.ndarray) -> np.ndarray:
+        """Line spread function (1/rad): the disk radiance projected onto one axis.
+
+        ``x_rad`` is the offset from the disk centre along any axis (rad); ∫ lsf dx = 1.
+        """
+        c, q = self._lsf_coefficients()
+        big_r = self.angular_radius_rad
+        xi = np.asarray(x_rad, dtype=float) / big_r
+        base = np.clip(1.0 - xi**2, 0.0, None)[..., None]
+        val = np.sum(c * np.power(base, q), axis=-1) / big_r
+        return np.where(np.abs(xi) < 1.0, val, 0.0)
+
+    def lsf_cdf(self, x_rad: np.ndarray) -> np.ndarray:
+        """∫_{-∞}^{x} lsf (dimensionless): the fraction of the flux below offset ``x_rad``."""
+        c, q = self._lsf_coefficients()
+        raw = np.asarray(x_rad, dtype=float) / self.angular_radius_rad
+        xe = np.clip(raw, -1.0, 1.0)[..., None]
+        # ∫₀^ξ (1 − t²)^q dt = ξ ₂F₁(½, −q; 3/2; ξ²)
+        half = np.sum(c * xe * hyp2f1(0.5, -q, 1.5, xe**2), axis=-1)
+        inside = np.clip(0.5 + half, 0.0, 1.0)
+        return np.where(raw >= 1.0, 1.0, np.where(raw <= -1.0, 0.0, inside))
+
+    def lsf_cdf_integral(self, x_rad: np.ndarray) -> np.ndarray:
+        """∫_{-∞}^{x} lsf_cdf (rad); equals x for x ≥ R because the LSF has zero mean.
+
+        By parts: Ψ(ξ) = ξ Φ(ξ) + Σ c_k (1 − ξ²)^{q_k+1} / (2(q_k + 1)), in units of R.
+        """
+        c, q = self._lsf_coefficients()
+        big_r = self.angular_radius_rad
+        x = np.asarray(x_rad, dtype=float)
+        xi = np.clip(x / big_r, -1.0, 1.0)
+        base = np.clip(1.0 - xi**2, 0.0, None)[..., None]
+        inner = xi * self.lsf_cdf(xi * big_r) + np.sum(
+            c * np.power(base, q + 1.0) / (2.0 * (q + 1.0)), axis=-1
+        )
+        out = np.where(x <= -big_r, 0.0, inner * big_r)
+        return np.where(x >= big_r, x, out)
