@@ -22,12 +22,10 @@ app = typer.Typer(
 
 def _register() -> None:
     # Command modules import heavy libraries lazily inside their commands, so --help stays fast.
-    from sunsim.cli import render, scene
+    from sunsim.cli import accuracy, render, scene
 
-    scene.register(app)
-    render.register(app)
-    from sunsim.cli import accuracy; accuracy.register(app)  # noqa: E702, I001
-    # (further command modules register here)
+    for module in (scene, render, accuracy):
+        module.register(app)
 
 
 def main() -> None:

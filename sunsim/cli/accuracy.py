@@ -17,15 +17,15 @@ def run_and_report(scene: str, *, rays: int, step: float, fov: float | None, rep
                    grid: int, algorithms: list[str] | None, seed: int,
                    output: Path | None) -> None:
     """Run the workflow with rich progress bars and print the score table."""
-    from rich.console import Console
     from rich.progress import BarColumn, Progress, TaskProgressColumn, TimeElapsedColumn
     from rich.table import Table
 
+    from sunsim.cli.console import wide_console
     from sunsim.validate.accuracy import AccuracyConfig, accuracy
 
     cfg = AccuracyConfig(rays=rays, step_deg=step, fov_deg=fov, repeats=repeats, grid=grid,
                          algorithms=tuple(algorithms) if algorithms else None, seed=seed)
-    console = Console()
+    console = wide_console()
     start = time.perf_counter()
     with Progress("[progress.description]{task.description}", BarColumn(),
                   TaskProgressColumn(), TimeElapsedColumn(), console=console,

@@ -44,9 +44,9 @@ def render_command(
                                                 help="EXR path (PNG written beside it).")] = None,
 ) -> None:
     """Render irradiance onto the pixel grids; write an EXR and a PNG preview."""
-    from rich.console import Console
     from rich.progress import BarColumn, Progress, TimeRemainingColumn
 
+    from sunsim.cli.console import wide_console
     from sunsim.processing.dss import thresholded_centroid
     from sunsim.renders.exr import write_exr
     from sunsim.renders.preview import plot_frame
@@ -71,7 +71,7 @@ def render_command(
                             "albedo": albedo, "altitude_km": altitude_km}
     desc = desc.with_updates(updates)
     output = output or Path("renders") / f"{desc.name}.exr"
-    console = Console()
+    console = wide_console()
     if desc.sun_below_horizon():
         console.print("[yellow]sun below the sensor horizon: a dark scene[/]")
     renderer = Renderer(desc)

@@ -16,14 +16,14 @@ SceneArg = Annotated[
 @scene_app.command("show")
 def show(scene: SceneArg) -> None:
     """Print the design summary: FOV, Fresnel number, wall cut-off, filter OD, pitch and k."""
-    from rich.console import Console
     from rich.table import Table
 
+    from sunsim.cli.console import wide_console
     from sunsim.scenes.loading import load
     from sunsim.validate.design import axis_summaries
 
     desc = load(scene)
-    console = Console(width=max(Console().width, 110))
+    console = wide_console()
     console.print(f"[bold]{desc.name}[/] ({desc.kind}): {desc.description}")
     console.print(f"mask: height {desc.mask.height:g} mm (mid-plane), thickness "
                   f"{desc.mask.thickness:g} mm, {len(desc.mask.openings)} opening(s)")

@@ -1,0 +1,175 @@
+"""``sunsim serve`` and ``sunsim probe``: the virtual Chum DSS and its client."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from sunsim.device.scenario import DEFAULT_S, DEFAULT_TOFF
+from sunsim.errors import SunsimInputError
+
+DEFAULT_TCP = "127.0.0.1:57600"
+ALGORITHMS = ("threshold-centroid",)
+
+
+def register(app: typer.Typer) -> None:
+    """Add the ``serve`` and ``probe`` commands to ``app``."""
+    app.command("serve", no_args_is_help=True)(serve)
+    app.command("probe", no_args_is_help=True)(probe)
+
+
+def parse_host_port(text: str) -> tuple[str, int]:
+    """``HOST:PORT`` (``[v6]:PORT`` for IPv6) -> (host, port)."""
+    host, sep, port = text.rpartition(":")
+    if not sep or not host or not port.isdigit() or not 0 <= int(port) <= 65535:
+        raise SunsimInputError(f"expected HOST:PORT with a port 0..65535 (got {text!r})",
+                               field="--tcp")
+    return host.removeprefix("[").removesuffix("]"), int(port)
+
+
+def serve(
+    scene: Annotated[str, typer.Argument(help="Preset name or scene TOML file (a slit DSS).")],
+    pty: Annotated[bool, typer.Option("--pty", help="Serve on a new pseudo-terminal; prints "
+                                      "its path.")] = False,
+    tcp: Annotated[str | None, typer.Option(
+        "--tcp", metavar="HOST:PORT",
+        help=f"Serve on TCP (default {DEFAULT_TCP}; port 0 picks one).")] = None,
+    scenario: Annotated[Path | None, typer.Option(
+        "--scenario", help="Scenario TOML: sun motion, temperature, Earth. Default: the "
+        "scene's static Sun.")] = None,
+    algorithm: Annotated[str, typer.Option(
+        "--algorithm", help=f"Band-centre processing: {', '.join(ALGORITHMS)}.")] = ALGORITHMS[0],
+    allow_remote: Annotated[bool, typer.Option(
+        "--allow-remote", help="Allow a non-loopback --tcp address.")] = False,
+    exp: Annotated[int, typer.Option(
+        "--exp", help="EXP at start-up, 0..255 (T = 15 + 15·EXP ms).")] = 0,
+    centre_scale: Annotated[int, typer.Option(
+        "--centre-scale", help="Counts per pixel in the centre words: 1 = pixel index, "
+        "16 = 1/16-px fixed point.")] = 1,
+    grid_step: Annotated[float | None, typer.Option(
+        "--grid-step", metavar="SECONDS", help="Precompute frames on this time grid and "
+        "interpolate (default: render on demand).")] = None,
+    command_timeout_ms: Annotated[float, typer.Option(
+        "--command-timeout-ms", help="A partial command older than this gets 'E','E'.")] = 1000.0,
+    duration: Annotated[float | None, typer.Option(
+        "--duration", metavar="SECONDS", help="Stop after this long (default: until "
+        "Ctrl-C).")] = None,
+) -> None:
+    """Run a virtual Chum digital sun sensor that speaks its binary protocol byte for byte."""
+    from sunsim.device.protocol import make_device
+    from sunsim.device.scenario import Scenario, load_scenario
+    from sunsim.device.server import PtyDevice, TcpDeviceServer
+    from sunsim.device.source import AnalyticFrameSource
+    from sunsim.scenes.loading import load
+
+    if pty and tcp is not None:
+        raise SunsimInputError("give either --pty or --tcp, not both")
+    if algorithm not in ALGORITHMS:
+        raise SunsimInputError(f"unknown algorithm; available: {', '.join(ALGORITHMS)}",
+                               field="--algorithm")
+    if not 0 <= exp <= 255:
+        raise SunsimInputError(f"must be 0..255 (got {exp})", field="--exp")
+    if not 1 <= centre_scale <= 64:
+        raise SunsimInputError(f"must be 1..64 (got {centre_scale})", field="--centre-scale")
+    if not command_timeout_ms > 0:
+        raise SunsimInputError("must be positive", field="--command-timeout-ms")
+    if duration is not None and not duration > 0:
+        raise SunsimInputError("must be positive", field="--duration")
+    if not pty:
+        host, port = parse_host_port(tcp or DEFAULT_TCP)
+    desc = load(scene)
+    scen = load_scenario(scenario) if scenario is not None else Scenario.from_scene(desc)
+    source = AnalyticFrameSource.from_scene(desc, scen, grid_step_s=grid_step)
+    device = make_device(source, scen.temperature_c, s=scen.temperature.s,
+                         toff=scen.temperature.toff, exp=exp, t0_s=time.monotonic(),
+                         centre_scale=centre_scale, command_timeout_s=command_timeout_ms / 1000)
+    if pty:
+        server: PtyDevice | TcpDeviceServer = PtyDevice(device)
+        where = f"pty {server.path}"
+    else:
+        server = TcpDeviceServer(device, host, port, allow_remote=allow_remote)
+        where = server.url
+    print(f"sunsim device: {desc.name} on {where} (one client at a time; Ctrl-C stops)",
+          flush=True)
+    thread = server.start()
+    deadline = None if duration is None else time.monotonic() + duration
+    try:
+        while thread.is_alive():
+            left = 0.2 if deadline is None else min(0.2, deadline - time.monotonic())
+            if left <= 0:
+                break
+            thread.join(left)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        server.close()
+    print(f"sunsim device: {server.latency.summary().line()}", flush=True)
+
+
+def probe(
+    url: Annotated[str, typer.Argument(help="pyserial URL: socket://HOST:PORT, a pty path or "
+                                       "a serial port.")],
+    exp: Annotated[int | None, typer.Option("--exp", help="Set EXP (0..255) first.")] = None,
+    pixels: Annotated[bool, typer.Option("--pixels/--no-pixels",
+                                         help="Also read all pixels.")] = True,
+    s: Annotated[float, typer.Option(
+        "--s", help="Temperature slope s, °C per raw unit.")] = DEFAULT_S,
+    toff: Annotated[float, typer.Option(
+        "--toff", help="Temperature offset toff, °C.")] = DEFAULT_TOFF,
+    centre_scale: Annotated[int, typer.Option("--centre-scale",
+                                              help="Counts per pixel in the centre words.")] = 1,
+    timeout: Annotated[float, typer.Option("--timeout",
+                                           help="Seconds to wait for each answer.")] = 2.0,
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Send each command to a Chum DSS and print the decoded answers."""
+    from sunsim.device.probe import Probe, ProbeError
+
+    if exp is not None and not 0 <= exp <= 255:
+        raise SunsimInputError(f"must be 0..255 (got {exp})", field="--exp")
+    if s == 0.0:
+        raise SunsimInputError("must be non-zero", field="--s")
+    if not 1 <= centre_scale <= 64:
+        raise SunsimInputError(f"must be 1..64 (got {centre_scale})", field="--centre-scale")
+    if not timeout > 0:
+        raise SunsimInputError("must be positive", field="--timeout")
+    report: dict = {}
+    try:
+        with Probe(url, s=s, toff=toff, centre_scale=centre_scale, timeout_s=timeout) as p:
+            if exp is not None:
+                e = p.set_exposure(exp)
+                report["exposure"] = {"old_exp": e.old_exp, "exp": e.exp,
+                                      "exposure_ms": e.exposure_ms}
+            c = p.read_centres()
+            report["centres"] = {
+                "exp": c.exp, "exposure_ms": c.exposure_ms, "illuminated": c.illuminated,
+                "beta_array_px": c.centre1_px, "alpha_array_px": c.centre2_px,
+                "alpha_deg": c.alpha_deg, "beta_deg": c.beta_deg,
+                "temperature_c": c.temperature_c, "tdelay_ms": c.tdelay_ms}
+            if pixels:
+                px = p.read_pixels()
+                report["pixels"] = {
+                    "exp": px.exp, "exposure_ms": px.exposure_ms,
+                    "temperature_c": px.temperature_c, "tdelay_ms": px.tdelay_ms,
+                    **{f"{name}_peak": int(a.max()) for name, a in
+                       (("beta_array", px.ccd1), ("alpha_array", px.ccd2))},
+                    **{f"{name}_peak_px": int(a.argmax()) for name, a in
+                       (("beta_array", px.ccd1), ("alpha_array", px.ccd2))}}
+    except ProbeError as exc:
+        raise SunsimInputError(str(exc)) from None
+    if as_json:
+        print(json.dumps(report))
+        return
+    for section, values in report.items():
+        shown = ", ".join(f"{k} {_fmt(v)}" for k, v in values.items())
+        print(f"{section}: {shown}")
+
+
+def _fmt(v: object) -> str:
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return "none" if v is None else str(v)
