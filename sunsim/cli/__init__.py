@@ -22,9 +22,9 @@ app = typer.Typer(
 
 def _register() -> None:
     # Command modules import heavy libraries lazily inside their commands, so --help stays fast.
-    from sunsim.cli import accuracy, render, scene
+    from sunsim.cli import accuracy, render, scene, study
 
-    for module in (scene, render, accuracy):
+    for module in (scene, render, accuracy, study):
         module.register(app)
 
 
