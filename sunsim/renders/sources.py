@@ -121,39 +121,111 @@ def earth_radiance(direction, nadir, sun, centre_dist_km, radius_km, radiance_sc
     return dr.select(hit, radiance_scale * dr.maximum(dr.dot(normal, sun), 0.0), 0.0)
 
 
-def launch_origin(region: LaunchRegion, z_mask: float, z_launch: float, glass_mm: float,
-                  n_glass: float, toward_source, u_pick, u_a, u_b):
-    """Pick an opening and a mask-plane point, and trace it back to the launch plane.
+def _opening_frame(region: LaunchRegion, j: int) -> tuple[float, float, float, float]:
+    ux, uy = (float(c) for c in region.u_axes[j])
+    cx, cy = (float(c) for c in region.centres[j])
+    return ux, uy, cx, cy
 
-    Returns ``(origin, area_factor)``, where ``area_factor`` (mm²) is 1/pdf of the mask-plane
-    point: the total grown area over the number of grown rectangles that hold it, which keeps
-    overlapping footprints unbiased.
+
+def _aim_rect(region: LaunchRegion, j: int, corners: np.ndarray, z_mask: float, toward_source,
+              margin_mm: float):
+    """The part of opening ``j``'s grown rectangle whose straight back-projection along the
+    ray's direction lands on a detector with world ``corners`` (4, 3): bounds (u0, u1, v0, v1)
+    in the opening's frame (mm) and whether it is non-empty."""
+    import drjit as dr
+
+    ux, uy, cx, cy = _opening_frame(region, j)
+    dz = dr.maximum(toward_source.z, 1e-6)
+    sx, sy = toward_source.x / dz, toward_source.y / dz
+    us, vs = [], []
+    for q in corners:
+        lift = z_mask - float(q[2])
+        px, py = float(q[0]) - cx + lift * sx, float(q[1]) - cy + lift * sy
+        us.append(px * ux + py * uy)
+        vs.append(-px * uy + py * ux)
+    hu, hv = float(region.half_u[j]), float(region.half_v[j])
+    u0 = dr.maximum(dr.minimum(dr.minimum(us[0], us[1]), dr.minimum(us[2], us[3])) - margin_mm,
+                    -hu)
+    u1 = dr.minimum(dr.maximum(dr.maximum(us[0], us[1]), dr.maximum(us[2], us[3])) + margin_mm,
+                    hu)
+    v0 = dr.maximum(dr.minimum(dr.minimum(vs[0], vs[1]), dr.minimum(vs[2], vs[3])) - margin_mm,
+                    -hv)
+    v1 = dr.minimum(dr.maximum(dr.maximum(vs[0], vs[1]), dr.maximum(vs[2], vs[3])) + margin_mm,
+                    hv)
+    return u0, u1, v0, v1, (u1 > u0) & (v1 > v0)
+
+
+def aim_targets(desc: SensorDescription, corners: list[np.ndarray]) -> list[tuple[int, np.ndarray]]:
+    """(opening index, detector world corners) pairs to aim at: each detector with the opening
+    nearest above its centre (the others are still reached by the uniform strategy)."""
+    out = []
+    for det, c in zip(desc.detector, corners, strict=True):
+        dist = [np.hypot(*(np.asarray(op.center) - np.asarray(det.center[:2])))
+                for op in desc.mask.openings]
+        out.append((int(np.argmin(dist)), c))
+    return out
+
+
+def launch_origin(region: LaunchRegion, targets: list[tuple[int, np.ndarray]], z_mask: float,
+                  z_launch: float, glass_mm: float, n_glass: float, toward_source, u_pick, u_a,
+                  u_b, *, aim_fraction: float = 0.8, aim_margin_mm: float = 0.05):
+    """Pick a mask-plane point inside an opening and trace it back to the launch plane.
+
+    A one-sample mixture of strategies keeps the estimator unbiased: with probability
+    ``1 − aim_fraction`` a point uniform over a grown opening (chosen by area); otherwise, for an
+    (opening, detector) pair of ``targets`` chosen uniformly, a point uniform over the part of
+    the opening that projects onto that detector's world corners along the ray's direction (the
+    uniform opening stands in where that part is empty). Returns
+    ``(origin, area_factor)`` with ``area_factor = 1/pdf`` (mm²) of the mask-plane point.
     """
     mi = mitsuba_module()
     import drjit as dr
 
     areas = region.areas_mm2
-    total = float(areas.sum())
-    cdf = np.cumsum(areas) / total
+    n_open = len(areas)
+    pairs = [(j, k) for k, (j, _) in enumerate(targets)]
+    aim = aim_fraction if pairs else 0.0
+    p_full = (1.0 - aim) * areas / float(areas.sum())
+    p_pair = aim / len(pairs) if pairs else 0.0
+    rects = {jk: _aim_rect(region, jk[0], targets[jk[1]][1], z_mask, toward_source,
+                           aim_margin_mm)
+             for jk in pairs}
+    # Strategy selection by cumulative probability; an empty aim falls back to its opening.
+    edges = np.cumsum([*p_full, *([p_pair] * len(pairs))])
     x = mi.Float(0.0)
     y = mi.Float(0.0)
-    for j in range(len(areas)):
-        lo = 0.0 if j == 0 else float(cdf[j - 1])
-        pick = (u_pick >= lo) & (u_pick < float(cdf[j])) if j < len(areas) - 1 else u_pick >= lo
+    lo = 0.0
+    for s, hi in enumerate(edges):
+        pick = (u_pick >= lo) & ((u_pick < float(hi)) if s < len(edges) - 1 else True)
+        lo = float(hi)
+        j = s if s < n_open else pairs[s - n_open][0]
+        ux, uy, cx, cy = _opening_frame(region, j)
         a = (2.0 * u_a - 1.0) * float(region.half_u[j])
         b = (2.0 * u_b - 1.0) * float(region.half_v[j])
-        ux, uy = (float(c) for c in region.u_axes[j])
-        cx, cy = (float(c) for c in region.centres[j])
+        if s >= n_open:
+            u0, u1, v0, v1, ok = rects[pairs[s - n_open]]
+            a = dr.select(ok, dr.lerp(u0, u1, u_a), a)
+            b = dr.select(ok, dr.lerp(v0, v1, u_b), b)
         x = dr.select(pick, cx + a * ux - b * uy, x)
         y = dr.select(pick, cy + a * uy + b * ux, y)
-    count = mi.Float(0.0)
-    for j in range(len(areas)):
-        ux, uy = (float(c) for c in region.u_axes[j])
-        dx, dy = x - float(region.centres[j][0]), y - float(region.centres[j][1])
-        inside = ((dr.abs(dx * ux + dy * uy) <= float(region.half_u[j]))
-                  & (dr.abs(-dx * uy + dy * ux) <= float(region.half_v[j])))
-        count += dr.select(inside, 1.0, 0.0)
-    area_factor = total / dr.maximum(count, 1.0)
+    pdf = mi.Float(0.0)
+    local = {}
+    for j in range(n_open):
+        ux, uy, cx, cy = _opening_frame(region, j)
+        du, dv = (x - cx) * ux + (y - cy) * uy, -(x - cx) * uy + (y - cy) * ux
+        local[j] = (du, dv)
+        inside = (dr.abs(du) <= float(region.half_u[j])) & (dr.abs(dv) <= float(region.half_v[j]))
+        coef = mi.Float(float(p_full[j]))
+        for jk in pairs:
+            if jk[0] == j:
+                coef += dr.select(rects[jk][4], 0.0, p_pair)
+        pdf += dr.select(inside, coef / float(areas[j]), 0.0)
+    for jk in pairs:
+        u0, u1, v0, v1, ok = rects[jk]
+        du, dv = local[jk[0]]
+        inside = ok & (du >= u0) & (du <= u1) & (dv >= v0) & (dv <= v1)
+        pdf += dr.select(inside, p_pair / dr.maximum((u1 - u0) * (v1 - v0), 1e-30), 0.0)
+    area_factor = dr.select(pdf > 0.0, 1.0 / pdf, 0.0)
     # Back-trace through the slab: the horizontal run per unit height is tan θ in air and
     # tan θ_t in the glass.
     dz = dr.maximum(toward_source.z, 1e-6)

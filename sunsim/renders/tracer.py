@@ -48,7 +48,9 @@ class RenderSettings:
 
     ``rays`` and ``albedo_rays`` are launched per case; ``max_depth`` counts surface interactions
     (1 = no stray bounces after the first hit); Russian roulette starts at ``rr_depth``;
-    ``margin_mm`` grows the openings' launch footprints; ``chunk_rays`` bounds peak memory.
+    ``margin_mm`` grows the openings' launch footprints; ``aim_fraction`` of the rays aim at
+    the part of an opening that projects onto a detector (0 = uniform over the openings; the
+    estimate is unbiased for any value); ``chunk_rays`` bounds peak memory.
     """
 
     rays: int = 100_000
@@ -57,6 +59,7 @@ class RenderSettings:
     max_depth: int = 8
     rr_depth: int = 3
     margin_mm: float = 0.01
+    aim_fraction: float = 0.8
     chunk_rays: int = 1 << 20
     components: tuple[str, ...] = field(default=COMPONENTS)
 
@@ -89,6 +92,8 @@ class LightTracer:
         self.filter = FilterModel.from_scene(flt) if flt else None
         self.glass_above = sources.glass_above_mask_mm(desc)
         self.z_launch = max(float(p.mesh.bounds[1, 2]) for p in built.parts) + 1.0
+        self.targets = sources.aim_targets(desc, [np.asarray(p.mesh.vertices[:4], float)
+                                                  for p in built.parts if p.role == "detector"])
         self._tables()
 
     def _tables(self) -> None:
@@ -171,8 +176,9 @@ class LightTracer:
             flux_density = mi.Float(e_sun)
         n_glass = self.filter.refractive_index if self.filter else 1.0
         origin, area = sources.launch_origin(
-            region, self.desc.mask.top_z, self.z_launch, self.glass_above, n_glass, d_src,
-            sampler.next_float32(), sampler.next_float32(), sampler.next_float32())
+            region, self.targets, self.desc.mask.top_z, self.z_launch, self.glass_above,
+            n_glass, d_src, sampler.next_float32(), sampler.next_float32(),
+            sampler.next_float32(), aim_fraction=settings.aim_fraction)
         inv_rays = dr.opaque(mi.Float, 1.0 / per_case)
         weight = flux_density * dr.maximum(d_src.z, 0.0) * area * sources.MM2_TO_M2 * inv_rays
         ray = mi.Ray3f(origin, -d_src)
@@ -188,6 +194,8 @@ class LightTracer:
         ctx = mi.BSDFContext(mi.TransportMode.Importance)
         has_filter = self.filter is not None
         beta = mi.Float(1.0)
+        # Glass absorption is deterministic and common to every path; roulette must ignore it.
+        absorbed_in_glass = mi.Float(1.0)
         scattered = mi.Bool(False)
         depth = mi.UInt32(0)
         active = mi.Bool(weight > 0.0)
@@ -211,7 +219,9 @@ class LightTracer:
             if dr.hint(has_filter, mode="scalar"):
                 cos_i = mi.Frame3f.cos_theta(si.wi)
                 from_inside = cos_i < 0.0
-                beta[is_filter & from_inside] *= dr.exp(-sigma * si.t)
+                inside_path = is_filter & from_inside
+                beta[inside_path] *= dr.exp(-sigma * si.t)
+                absorbed_in_glass[inside_path] *= dr.exp(-sigma * si.t)
                 f_exact, cos_t, _, eta_ti = mi.fresnel(cos_i, self.filter.refractive_index)
                 cos_ext = dr.select(from_inside, dr.abs(cos_t), dr.abs(cos_i))
                 refl = dr.select(f_exact >= 1.0, 1.0, sources.lerp_table(self.fresnel_table,
@@ -242,7 +252,7 @@ class LightTracer:
             depth += 1
             active &= (beta > 0.0) & (depth < max_depth)
             rr = active & (depth >= rr_depth)
-            q = dr.minimum(beta, 0.95)
+            q = dr.minimum(beta / absorbed_in_glass, 0.95)
             survive = sampler.next_float32() < q
             beta[rr] = dr.select(survive, beta / q, 0.0)
             active &= beta > 0.0

@@ -72,3 +72,21 @@ def test_stray_light_scales_with_the_underside_reflectance(renderer_cache):
     ratio, sigma = g / w, (g / w) * math.hypot(sw / w, sg / g)
     # second bounces (∝ R²) make the ratio fall slightly below 0.1; allow 10 %
     assert abs(ratio - 0.1) < Z_LIMIT * sigma + 0.01, (ratio, sigma)
+
+
+def test_aimed_launch_is_unbiased_for_direct_and_stray_light(renderer_cache):
+    """Aiming rays at the detectors is importance sampling: the direct and the stray totals
+    agree with uniform launch over the openings within their errors."""
+    desc = presets.load("suparco-dss").with_updates({"detector[0].material": "bare-silicon"})
+    r = renderer_cache(desc)
+    suns = [sun_vector(4.0, 2.0)]
+    out = {}
+    for aim in (0.0, 0.8):
+        det = r.render(suns, rays=300_000, seed=31, aim_fraction=aim).detector("alpha")
+        out[aim] = [(float(det.power_w[c, 0].sum()),
+                     math.sqrt(float((det.stderr_w[c, 0].astype(float) ** 2).sum())))
+                    for c in (0, 2)]
+    for (p0, s0), (p1, s1) in zip(out[0.0], out[0.8], strict=True):
+        assert p0 > 0
+        assert abs(p0 - p1) < Z_LIMIT * math.hypot(s0, s1), (p0, p1, s0, s1)
+    assert out[0.8][0][1] < 0.3 * out[0.0][0][1]  # and it pays: a smaller error
