@@ -17,6 +17,7 @@ from sunsim.errors import JitUnavailableError
 PINNED_MITSUBA = "3.8.0"
 PINNED_DRJIT = "1.3.1"
 DEFAULT_VARIANT = "llvm_ad_mono"
+VARIANT_ENV = "SUNSIM_VARIANT"  # e.g. cuda_ad_mono on a machine with an NVIDIA GPU
 
 # Runs in a child process: an LLVM "cannot select" abort kills the child, not the caller.
 _PROBE = """
@@ -89,8 +90,19 @@ def _cache_environment() -> dict[str, str]:
     return {"HOME": home}
 
 
+def selected_variant() -> str:
+    """The Mitsuba variant: ``$SUNSIM_VARIANT`` or the CPU default ``llvm_ad_mono``."""
+    return os.environ.get(VARIANT_ENV) or DEFAULT_VARIANT
+
+
+def mitsuba_module(variant: str | None = None) -> ModuleType:
+    """Return the ``mitsuba`` module with ``variant`` (default :func:`selected_variant`) set,
+    after the preflight has passed."""
+    return _mitsuba_module(variant or selected_variant())
+
+
 @functools.cache
-def mitsuba_module(variant: str = DEFAULT_VARIANT) -> ModuleType:
+def _mitsuba_module(variant: str) -> ModuleType:
     """Return the ``mitsuba`` module with ``variant`` set, after the preflight has passed.
 
     With ``DRJIT_CACHE_DIR`` set, compiled kernels are cached in ``$DRJIT_CACHE_DIR/.drjit``.
