@@ -13,7 +13,7 @@ from sunsim.device.scenario import DEFAULT_S, DEFAULT_TOFF
 from sunsim.errors import SunsimInputError
 
 DEFAULT_TCP = "127.0.0.1:57600"
-ALGORITHMS = ("threshold-centroid",)
+DEFAULT_ALGORITHM = "threshold-centroid"
 
 
 def register(app: typer.Typer) -> None:
@@ -42,7 +42,8 @@ def serve(
         "--scenario", help="Scenario TOML: sun motion, temperature, Earth. Default: the "
         "scene's static Sun.")] = None,
     algorithm: Annotated[str, typer.Option(
-        "--algorithm", help=f"Band-centre processing: {', '.join(ALGORITHMS)}.")] = ALGORITHMS[0],
+        "--algorithm", help="Band-centre processing the sensor runs on its frames.")
+    ] = DEFAULT_ALGORITHM,
     allow_remote: Annotated[bool, typer.Option(
         "--allow-remote", help="Allow a non-loopback --tcp address.")] = False,
     exp: Annotated[int, typer.Option(
@@ -63,13 +64,13 @@ def serve(
     from sunsim.device.protocol import make_device
     from sunsim.device.scenario import Scenario, load_scenario
     from sunsim.device.server import PtyDevice, TcpDeviceServer
-    from sunsim.device.source import AnalyticFrameSource
+    from sunsim.device.source import CENTRE_ALGORITHMS, AnalyticFrameSource
     from sunsim.scenes.loading import load
 
     if pty and tcp is not None:
         raise SunsimInputError("give either --pty or --tcp, not both")
-    if algorithm not in ALGORITHMS:
-        raise SunsimInputError(f"unknown algorithm; available: {', '.join(ALGORITHMS)}",
+    if algorithm not in CENTRE_ALGORITHMS:
+        raise SunsimInputError(f"unknown algorithm; available: {', '.join(CENTRE_ALGORITHMS)}",
                                field="--algorithm")
     if not 0 <= exp <= 255:
         raise SunsimInputError(f"must be 0..255 (got {exp})", field="--exp")
@@ -83,7 +84,8 @@ def serve(
         host, port = parse_host_port(tcp or DEFAULT_TCP)
     desc = load(scene)
     scen = load_scenario(scenario) if scenario is not None else Scenario.from_scene(desc)
-    source = AnalyticFrameSource.from_scene(desc, scen, grid_step_s=grid_step)
+    source = AnalyticFrameSource.from_scene(desc, scen, grid_step_s=grid_step,
+                                            centre_algorithm=CENTRE_ALGORITHMS[algorithm])
     device = make_device(source, scen.temperature_c, s=scen.temperature.s,
                          toff=scen.temperature.toff, exp=exp, t0_s=time.monotonic(),
                          centre_scale=centre_scale, command_timeout_s=command_timeout_ms / 1000)

@@ -1,0 +1,1 @@
+"""Virtual Chum digital sun sensor."""
