@@ -39,6 +39,9 @@ def run_and_report(scene: str, *, rays: int, step: float, fov: float | None, rep
 
         ds = accuracy(scene, cfg, output=str(output) if output else None, progress=progress)
     elapsed = time.perf_counter() - start
+    if ds.attrs.get("kind") == "qpd":
+        print_qpd_report(console, ds, elapsed)
+        return
     table = Table(title=f"{ds.attrs['scene']}: angle error (deg) over ±{ds.attrs['fov_deg']:.1f}°"
                         f", {ds.sizes['case']} directions × {ds.sizes['repeat']} noise repeats")
     for col in ("algorithm", "solver", "mean", "RMS", "3σ (3·RMS)", "max", "valid",
@@ -57,6 +60,31 @@ def run_and_report(scene: str, *, rays: int, step: float, fov: float | None, rep
     console.print(table)
     console.print("3σ = 3 × RMS of the angle between true and estimated sun vectors; CRB eff. = "
                   "median CRB / var(position) over noise repeats.")
+    console.print(f"wrote {ds.attrs.get('outputs', '')}")
+    console.print(f"finished in {elapsed:.1f} s")
+
+
+def print_qpd_report(console: object, ds: object, elapsed: float) -> None:
+    """The QPD method table (angle errors in deg) of a :func:`run_qpd_accuracy` dataset."""
+    from rich.table import Table
+
+    table = Table(title=f"{ds.attrs['scene']}: angle error (deg) over ±{ds.attrs['fov_deg']:.2f}°"
+                        f" (fine region ±{ds.attrs['fine_fov_deg']:.2f}°), {ds.sizes['case']} "
+                        f"directions × {ds.sizes['repeat']} renders")
+    for col in ("method", "mean", "RMS", "3σ (3·RMS)", "p99.73", "max", "valid",
+                f"usable FOV (<{ds.attrs['threshold_deg']}°)", "dark"):
+        table.add_column(col, justify="left" if col == "method" else "right")
+    for method in ds["algorithm"].values:
+        row = ds.sel(algorithm=method)
+        table.add_row(str(method), *(f"{float(row[k]):.3f}" for k in (
+            "mean_deg", "rms_deg", "three_sigma_deg", "p9973_deg", "max_deg")),
+            f"{float(row['valid_fraction']):.0%}", f"±{float(row['usable_fov_deg']):.2f}°",
+            "[red]ANGLE[/]" if bool(row["dark_reported_valid"]) else "invalid")
+    console.print(table)
+    u_raw, u_gap = ds["u_cv"].values
+    console.print(f"k_G = {float(ds['k_G']):.3g} (constant-U criterion: U spread {u_raw:.2%} → "
+                  f"{u_gap:.2%}); 3σ = 3 × RMS of the angle between true and estimated sun "
+                  "vectors.")
     console.print(f"wrote {ds.attrs.get('outputs', '')}")
     console.print(f"finished in {elapsed:.1f} s")
 

@@ -380,10 +380,23 @@ def gaussian_peak(
 BandAlgorithm = Callable[..., BandEstimate]
 
 #: Built-in band algorithms by stable name.
+#: The threshold of the "threshold-centroid" firmware algorithm: half the peak above the
+#: background. Lower thresholds take in ghost bands: an uncoated mask underside returns
+#: R_Si·R_Al ≈ 0.35 × 0.91 ≈ 32 % of the band, displaced by 2h·tan α. A noise-level threshold
+#: (background + 5σ), which also takes in all stray light, stays available as "noise-centroid".
+PEAK_FRACTION_THRESHOLD = 0.5
+
+
+def _peak_fraction_centroid(frame, **kwargs) -> BandEstimate:
+    return thresholded_centroid(frame, Threshold.fraction_of_peak(PEAK_FRACTION_THRESHOLD),
+                                **kwargs)
+
+
 ALGORITHMS: dict[str, BandAlgorithm] = {
     "max-pixel": max_pixel,
     "chum-centre": illuminated_centre,
-    "threshold-centroid": thresholded_centroid,
+    "threshold-centroid": _peak_fraction_centroid,
+    "noise-centroid": thresholded_centroid,
     "window-centroid": windowed_centroid,
     "parabolic": parabolic_peak,
     "gaussian": gaussian_peak,

@@ -30,7 +30,7 @@ class Renderer:
     def render(self, suns: Sequence[Sequence[float]] | None = None,
                nadirs: Sequence[Sequence[float]] | None = None, *, rays: int = 100_000,
                albedo_rays: int = 0, seed: int = 0, max_depth: int = 8,
-               margin_mm: float = 0.01, aim_fraction: float = 0.8, chunk_rays: int = 1 << 20,
+               margin_mm: float = 0.01, aim_fraction: float = 0.5, chunk_rays: int = 1 << 20,
                progress: Callable[[int, int], None] | None = None) -> Frame:
         """Render cases (sun unit vectors, default the scene's sun) in one batched launch.
 

@@ -27,6 +27,7 @@ import drjit as dr
 from sunsim.optics.filter import FilterModel
 from sunsim.optics.sun import SunModel
 from sunsim.renders import sources
+from sunsim.renders.detectors import DetectorGrids
 from sunsim.scenes.mitsuba_scene import ROLE_CODES, SensorScene
 from sunsim.scenes.model import Earth
 
@@ -59,7 +60,7 @@ class RenderSettings:
     max_depth: int = 8
     rr_depth: int = 3
     margin_mm: float = 0.01
-    aim_fraction: float = 0.8
+    aim_fraction: float = 0.5
     chunk_rays: int = 1 << 20
     components: tuple[str, ...] = field(default=COMPONENTS)
 
@@ -86,8 +87,8 @@ class LightTracer:
         desc = built.description
         self.desc = desc
         self.sun = SunModel.from_scene(desc.sun)
-        self.pixel_offsets = np.cumsum([0] + [d.rows * d.cols for d in desc.detector])
-        self.n_pixels = int(self.pixel_offsets[-1])
+        self.grids = DetectorGrids(desc)
+        self.n_pixels = int(self.grids.offsets[-1])
         flt = desc.filter
         self.filter = FilterModel.from_scene(flt) if flt else None
         self.glass_above = sources.glass_above_mask_mm(desc)
@@ -104,8 +105,12 @@ class LightTracer:
             cos_i = np.linspace(0.0, 1.0, FRESNEL_TABLE_SIZE)
             refl = self.filter.face_reflectance(np.arccos(cos_i))
             self.fresnel_table = mi.Float(refl.astype(np.float32))
+        # (code, BSDF, connects): glossy and diffuse surfaces send next-event estimates to the
+        # detectors; smooth (delta) ones cannot.
         self._opaque_bsdfs = [
-            (code, bsdf) for code, (name, bsdf) in enumerate(
+            (code, bsdf, self.desc.material(name).kind in ("diffuse", "roughconductor")
+             and self.desc.material(name).reflectance > 0.0)
+            for code, (name, bsdf) in enumerate(
                 zip(self.built.materials, self.built.bsdfs, strict=True))
             if self.desc.material(name).kind != "dielectric"]
 
@@ -197,6 +202,9 @@ class LightTracer:
         # Glass absorption is deterministic and common to every path; roulette must ignore it.
         absorbed_in_glass = mi.Float(1.0)
         scattered = mi.Bool(False)
+        # True while the path's last vertex was connected to the detectors by next-event
+        # estimation (and no glass lies since): its own detector hits are then already counted.
+        connected = mi.Bool(False)
         depth = mi.UInt32(0)
         active = mi.Bool(weight > 0.0)
         sigma = 0.0
@@ -234,19 +242,34 @@ class LightTracer:
             # -- opaque surfaces through their own BSDF objects (never si.bsdf())
             u1 = sampler.next_float32()
             u2 = mi.Point2f(sampler.next_float32(), sampler.next_float32())
-            for code, bsdf in self._opaque_bsdfs:
+            stray_comp = mi.UInt32(1) if albedo else mi.UInt32(2)
+            connects_here = mi.Bool(False)
+            for code, bsdf, connects in self._opaque_bsdfs:
                 sel = active & ~is_filter & (mat == code)
                 bs, w = bsdf.sample(ctx, si, u1, u2, sel)
                 wo[sel] = bs.wo
                 new_beta[sel] = beta * w[0]
+                if connects:
+                    sel_nee = sel & (depth + 1 < max_depth)
+                    connects_here |= sel_nee
+                    for k in range(len(self.desc.detector)):
+                        u_det = mi.Point2f(sampler.next_float32(), sampler.next_float32())
+                        pix, ok, value = self.grids.connect(scene, si, bsdf, ctx, k, u_det,
+                                                            sel_nee)
+                        slot = (stray_comp * n_cases + case) * self.n_pixels + pix
+                        deposit = mi.Float64(weight * beta * value)
+                        dr.scatter_reduce(dr.ReduceOp.Add, acc, deposit, slot, ok)
+                        dr.scatter_reduce(dr.ReduceOp.Add, acc2, deposit * deposit, slot, ok)
             # -- detection: the absorbed part lands in the pixel under the hit, if active area
             absorbed = dr.maximum(beta - new_beta, 0.0)
-            pix, hit_active = self._pixel_index(si.p, part, is_det)
+            pix, hit_active = self.grids.locate(si.p, part, is_det)
+            hit_active &= ~connected
             comp = mi.UInt32(1) if albedo else dr.select(scattered, mi.UInt32(2), mi.UInt32(0))
             slot = (comp * n_cases + case) * self.n_pixels + pix
             deposit = mi.Float64(weight * absorbed)
             dr.scatter_reduce(dr.ReduceOp.Add, acc, deposit, slot, hit_active)
             dr.scatter_reduce(dr.ReduceOp.Add, acc2, deposit * deposit, slot, hit_active)
+            connected = connects_here
             scattered |= active & ~is_filter
             beta = new_beta
             depth += 1
@@ -257,27 +280,3 @@ class LightTracer:
             beta[rr] = dr.select(survive, beta / q, 0.0)
             active &= beta > 0.0
             ray = si.spawn_ray(si.to_world(wo))
-
-    def _pixel_index(self, p, part, is_det):
-        """Flat pixel index and whether ``p`` lies on a pixel's active area."""
-        pix = mi.UInt32(0)
-        ok = mi.Bool(False)
-        for k, det in enumerate(self.desc.detector):
-            inv = np.linalg.inv(det.to_world())
-            r, t = inv[:3, :3], inv[:3, 3]
-            lx = float(r[0, 0]) * p.x + float(r[0, 1]) * p.y + float(r[0, 2]) * p.z + float(t[0])
-            ly = float(r[1, 0]) * p.x + float(r[1, 1]) * p.y + float(r[1, 2]) * p.z + float(t[1])
-            fx = lx / det.pitch_x + det.cols / 2
-            fy = ly / det.pitch_y + det.rows / 2
-            col = dr.floor(fx)
-            row = dr.floor(fy)
-            inside = (col >= 0) & (col < det.cols) & (row >= 0) & (row < det.rows)
-            dx = (fx - col - 0.5) * det.pitch_x
-            dy = (fy - row - 0.5) * det.pitch_y
-            on_active = ((dr.abs(dx) <= det.active_width / 2)
-                         & (dr.abs(dy) <= det.active_height / 2))
-            sel = is_det & (part == k) & inside & on_active
-            flat = int(self.pixel_offsets[k]) + mi.UInt32(row) * det.cols + mi.UInt32(col)
-            pix = dr.select(sel, flat, pix)
-            ok |= sel
-        return pix, ok

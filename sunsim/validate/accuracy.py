@@ -16,8 +16,8 @@
    ``median over directions of CRB / var(x̂)``, with the bound from the noise-free expected
    electrons (:mod:`sunsim.processing.crb`) and var(x̂) over the noise repeats (NaN with one).
 
-Only DSS scenes are handled; a QPD or APS scene is a one-line input error (the quadrant-method
-comparison is not implemented yet).
+DSS scenes are handled here; QPD scenes go to :mod:`sunsim.validate.qpd_accuracy` (the
+quadrant-method comparison, its own dataset layout); an APS scene is a one-line input error.
 Plug-ins (``"pkg.mod:func"`` or entry points) are scored like built-ins; they get the two DSS
 profiles ``(2, N)`` of one frame (α first) and may return band positions or a sun vector.
 A frame the electronics call not illuminated, or whose band is not detected, is invalid (NaN),
@@ -306,14 +306,21 @@ def run_accuracy(desc: SensorDescription, cfg: AccuracyConfig | None = None, *,
                  progress: Progress | None = None) -> xr.Dataset:
     """The whole calibrate → test → score workflow; returns the labelled dataset.
 
+    A QPD scene goes to :func:`sunsim.validate.qpd_accuracy.run_qpd_accuracy` (dimensions
+    ``method``, ``repeat``, ``case``, ``axis``, ...); the rest describes the DSS dataset.
+
     Dimensions: ``algorithm``, ``solver``, ``repeat``, ``case`` (test directions, the dark frame
     excluded), ``cal_point`` (sweep angles), ``array`` (alpha, beta), ``xyz``. Angles in deg,
     band positions in px (mm for QPD spot positions).
     """
     cfg = cfg or AccuracyConfig()
+    if desc.kind == "qpd":
+        from sunsim.validate.qpd_accuracy import run_qpd_accuracy
+
+        return run_qpd_accuracy(desc, cfg, progress=progress)
     if desc.kind != "dss":
-        raise SunsimInputError(f"the accuracy workflow handles DSS scenes only so far, not "
-                               f"kind '{desc.kind}'", field=desc.name)
+        raise SunsimInputError(f"the accuracy workflow handles DSS and QPD scenes only so far, "
+                               f"not kind '{desc.kind}'", field=desc.name)
     from sunsim.renders.render import Renderer
 
     names = list(cfg.algorithms or ALGORITHMS)
@@ -431,7 +438,10 @@ def accuracy(scene: str | SensorDescription, cfg: AccuracyConfig | None = None, 
         desc = desc.with_updates(dict(overrides))
     ds = run_accuracy(desc, cfg, progress=progress)
     if write:
-        from sunsim.validate.accuracy_plots import write_outputs
+        if ds.attrs.get("kind") == "qpd":
+            from sunsim.validate.qpd_plots import write_qpd_outputs as write_outputs
+        else:
+            from sunsim.validate.accuracy_plots import write_outputs
 
         folder = output or f"renders/accuracy/{desc.name}"
         ds.attrs["outputs"] = ", ".join(str(p) for p in write_outputs(ds, folder))
