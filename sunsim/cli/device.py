@@ -59,6 +59,13 @@ def serve(
     duration: Annotated[float | None, typer.Option(
         "--duration", metavar="SECONDS", help="Stop after this long (default: until "
         "Ctrl-C).")] = None,
+    source: Annotated[str, typer.Option(
+        "--source", help="Frames from 'rendered' (renderer + electronics + processing) or "
+        "'analytic' (a fast thin-slit model for protocol work).")] = "rendered",
+    rays: Annotated[int, typer.Option(
+        "--rays", help="Rendered source: rays per grid direction.", min=1000)] = 20_000,
+    grid_deg: Annotated[float, typer.Option(
+        "--grid-deg", help="Rendered source: spacing of the direction grid (deg).")] = 4.0,
 ) -> None:
     """Run a virtual Chum digital sun sensor that speaks its binary protocol byte for byte."""
     from sunsim.device.protocol import make_device
@@ -69,9 +76,21 @@ def serve(
 
     if pty and tcp is not None:
         raise SunsimInputError("give either --pty or --tcp, not both")
-    if algorithm not in CENTRE_ALGORITHMS:
+    if source not in ("rendered", "analytic"):
+        raise SunsimInputError(f"expected 'rendered' or 'analytic' (got {source!r})",
+                               field="--source")
+    if source == "analytic" and algorithm not in CENTRE_ALGORITHMS:
         raise SunsimInputError(f"unknown algorithm; available: {', '.join(CENTRE_ALGORITHMS)}",
                                field="--algorithm")
+    if source == "rendered":
+        from sunsim.processing.dss import get_algorithm
+
+        try:
+            get_algorithm(algorithm)
+        except SunsimInputError as exc:
+            raise SunsimInputError(str(exc), field="--algorithm") from None
+    if not 0.25 <= grid_deg <= 15.0:
+        raise SunsimInputError(f"must be 0.25..15 degrees (got {grid_deg})", field="--grid-deg")
     if not 0 <= exp <= 255:
         raise SunsimInputError(f"must be 0..255 (got {exp})", field="--exp")
     if not 1 <= centre_scale <= 64:
@@ -84,9 +103,18 @@ def serve(
         host, port = parse_host_port(tcp or DEFAULT_TCP)
     desc = load(scene)
     scen = load_scenario(scenario) if scenario is not None else Scenario.from_scene(desc)
-    source = AnalyticFrameSource.from_scene(desc, scen, grid_step_s=grid_step,
-                                            centre_algorithm=CENTRE_ALGORITHMS[algorithm])
-    device = make_device(source, scen.temperature_c, s=scen.temperature.s,
+    if source == "rendered":
+        from sunsim.device.rendered import RenderedFrameSource
+
+        AnalyticFrameSource.from_scene(desc, scen)  # the same checks: a two-array slit DSS
+        print(f"sunsim device: rendering a {grid_deg:g}° direction grid ({rays:,} rays each)...",
+              flush=True)
+        frames = RenderedFrameSource(desc, scen, algorithm=algorithm, grid_step_deg=grid_deg,
+                                     rays=rays)
+    else:
+        frames = AnalyticFrameSource.from_scene(desc, scen, grid_step_s=grid_step,
+                                                centre_algorithm=CENTRE_ALGORITHMS[algorithm])
+    device = make_device(frames, scen.temperature_c, s=scen.temperature.s,
                          toff=scen.temperature.toff, exp=exp, t0_s=time.monotonic(),
                          centre_scale=centre_scale, command_timeout_s=command_timeout_ms / 1000)
     if pty:

@@ -105,7 +105,7 @@ class Probe:
     """
 
     def __init__(self, url: str, *, s: float = DEFAULT_S, toff: float = DEFAULT_TOFF,
-                 centre_scale: int = 1, p0_px: float = 511.5, k_px: float = 3.99 / 0.0078,
+                 centre_scale: int = 1, p0_px: float = 511.5, k_px: float = -3.99 / 0.0078,
                  timeout_s: float = 2.0, baudrate: int = 57600) -> None:
         self.s, self.toff = s, toff
         self.centre_scale = centre_scale

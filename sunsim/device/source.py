@@ -8,7 +8,7 @@ exposes a source on the free-running exposure train of the Chum unit.
 
 Pixel convention: arrays of ``n`` pixels, 0-based index ``i``, pixel centres at
 ``u_i = (i - (n-1)/2)·pitch`` along the array; the band of a sun at projected angle ``a`` along
-the array lies at ``p = (n-1)/2 + h·tan(a)/pitch`` (SPEC §2.1 calibration model with ``p0`` at
+the array lies at ``p = (n-1)/2 - h·tan(a)/pitch`` (SPEC §2.1 calibration model with ``p0`` at
 the middle of the array and ``k = h/pitch``). CCD1 is the β-array (along Y), CCD2 the α-array
 (along X).
 """
@@ -69,21 +69,18 @@ def threshold_centroid(frame: np.ndarray, dark_counts: float, *, fraction: float
                        min_signal_counts: float = 32.0) -> float | None:
     """Centre (pixels, 0-based) of the illuminated band by a thresholded centroid.
 
-    Pixels above ``dark + fraction·(peak - dark)`` are weighted by their excess over that
-    threshold. Returns None when the peak stands less than ``min_signal_counts`` above the dark
-    level: the array is not illuminated.
+    The project's :func:`sunsim.processing.dss.thresholded_centroid` with a threshold at
+    ``dark + fraction·(peak - dark)``. Returns None when the peak stands less than
+    ``min_signal_counts`` above the dark level: the array is not illuminated.
     """
+    from sunsim.processing.dss import Threshold, thresholded_centroid
+
     v = np.asarray(frame, dtype=float)
-    peak = float(v.max())
-    if peak - dark_counts < min_signal_counts:
+    if float(v.max()) - dark_counts < min_signal_counts:
         return None
-    thr = dark_counts + fraction * (peak - dark_counts)
-    w = np.clip(v - thr, 0.0, None)
-    total = float(w.sum())
-    if total <= 0.0:  # a flat-topped band exactly at the threshold: use the pixels at the peak
-        w = (v >= peak).astype(float)
-        total = float(w.sum())
-    return float((w * np.arange(v.size)).sum() / total)
+    est = thresholded_centroid(v - dark_counts, Threshold.fraction_of_peak(fraction),
+                               detect_k_sigma=0.0)
+    return float(est.position_px) if bool(est.valid) else None
 
 
 @functools.lru_cache(maxsize=4)
@@ -204,12 +201,12 @@ class AnalyticFrameSource:
         norm = math.sqrt(1 + along**2 + other**2)
         radius = h * math.tan(math.radians(self.sun_radius_deg)) * norm * math.sqrt(1 + along**2)
         # Only pixels within reach of the slit image are lit; the rest stay at zero.
-        centre = (n - 1) / 2 + h * along / pitch
+        centre = (n - 1) / 2 - h * along / pitch  # the band lies at x = -h·tan(a)
         reach = (self.slit_width_mm / 2 + radius) / pitch + 2
         lo, hi = max(0, math.floor(centre - reach)), min(n, math.ceil(centre + reach) + 1)
         if lo >= hi:
             return out
-        u = (np.arange(lo, hi) - (n - 1) / 2) * pitch - h * along
+        u = (np.arange(lo, hi) - (n - 1) / 2) * pitch + h * along
         fill = band_profile(u - pitch / 2, u + pitch / 2, self.slit_width_mm, radius)
         out[lo:hi] = self.counts_per_ms * float(s[2]) * fill
         return out
@@ -222,7 +219,8 @@ class AnalyticFrameSource:
         # Albedo varies slowly along the array: evaluate every albedo_stride-th pixel, then
         # interpolate linearly.
         nodes = np.unique(np.r_[np.arange(0, n, self.albedo_stride), n - 1])
-        a = ((nodes - (n - 1) / 2) * self.pitch_mm / h)[:, None]
+        # pixel x sees, through the slit, the sky direction with tan = -x/h
+        a = (-(nodes - (n - 1) / 2) * self.pitch_mm / h)[:, None]
         bmax = 1e6 if self.slit_length_mm is None else self.slit_length_mm / (2 * h)
         x, wx = _gauss_legendre(self.albedo_samples)
         psi_max = math.atan(bmax)

@@ -22,7 +22,7 @@ def device(scenario=None, *, exp=0, counts_per_ms=100.0, **kw):
 
 def band_pixel(angle_deg):
     """SPEC §2.1 calibration with p0 at the array middle and k = h/pitch."""
-    return 511.5 + H_MM * math.tan(math.radians(angle_deg)) / PITCH_MM
+    return 511.5 - H_MM * math.tan(math.radians(angle_deg)) / PITCH_MM
 
 
 # -- encodings ---------------------------------------------------------------------------------

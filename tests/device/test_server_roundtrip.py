@@ -27,7 +27,7 @@ H_MM, PITCH_MM = 3.99, 0.0078
 
 
 def band_pixel(angle_deg):
-    return 511.5 + H_MM * math.tan(math.radians(angle_deg)) / PITCH_MM
+    return 511.5 - H_MM * math.tan(math.radians(angle_deg)) / PITCH_MM
 
 
 def make_source(counts_per_ms=60.0):
@@ -89,7 +89,7 @@ def test_probe_decodes_physical_values(served):
     # The decoded centres are the centroid of the very pixels that came over the wire...
     assert c.centre2_px == round(threshold_centroid(px.ccd2, src.dark_counts))
     assert c.centre1_px == round(threshold_centroid(px.ccd1, src.dark_counts))
-    # ...and sit where the slit geometry puts the band: p = 511.5 + h·tan(angle)/pitch.
+    # ...and sit where the slit geometry puts the band: p = 511.5 - h·tan(angle)/pitch.
     assert abs(c.centre2_px - band_pixel(ALPHA)) <= 1.0
     assert abs(c.centre1_px - band_pixel(BETA)) <= 1.0
     assert c.alpha_deg == pytest.approx(ALPHA, abs=0.12)  # one pixel is 0.11°
@@ -198,10 +198,15 @@ SERVE = ("import typer; from sunsim.cli import device; app = typer.Typer(); "
 def test_cli_serve_and_probe_talk_to_each_other():
     proc = subprocess.Popen(
         [sys.executable, "-c", SERVE, "serve", "chum-dss", "--tcp", "127.0.0.1:0",
-         "--duration", "60"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+         "--duration", "120", "--source", "rendered", "--grid-deg", "10", "--rays", "2000"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        first = proc.stdout.readline()
-        url = re.search(r"socket://\S+", first).group(0)
+        found = None
+        while found is None:
+            line = proc.stdout.readline()
+            assert line, "the device exited before serving"
+            found = re.search(r"socket://\S+", line)
+        url = found.group(0)
         result = CliRunner().invoke(cli_app(), ["probe", url, "--exp", "2", "--json"])
     finally:
         proc.send_signal(signal.SIGINT)
