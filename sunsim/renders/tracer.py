@@ -121,7 +121,10 @@ class LightTracer:
         ``progress(done, total)`` is called after each chunk with ray counts.
         """
         n_cases = len(cases)
-        size = len(COMPONENTS) * n_cases * self.n_pixels
+        # Dr.Jit bakes a scatter target's size into the kernel: tallies are padded to a power of
+        # two of cases, so sweeps of 5 to 8 cases (say) share one compiled kernel.
+        padded = 1 << max(0, (n_cases - 1).bit_length())
+        size = len(COMPONENTS) * padded * self.n_pixels
         acc = dr.zeros(mi.Float64, size)
         acc2 = dr.zeros(mi.Float64, size)
         rays = np.zeros((len(COMPONENTS), n_cases), np.int64)
@@ -152,8 +155,9 @@ class LightTracer:
                 done += count
                 if progress is not None:
                     progress(done, grand_total)
-        shape = (len(COMPONENTS), n_cases, self.n_pixels)
-        return RawTally(acc.numpy().reshape(shape), acc2.numpy().reshape(shape), rays)
+        shape = (len(COMPONENTS), padded, self.n_pixels)
+        power = acc.numpy().reshape(shape)[:, :n_cases]
+        return RawTally(power, acc2.numpy().reshape(shape)[:, :n_cases], rays)
 
     # ------------------------------------------------------------------ kernel construction
     def _launch(self, acc, acc2, start, count, per_case, sun_arr, nadir_arr, albedo: bool,
@@ -187,7 +191,7 @@ class LightTracer:
         inv_rays = dr.opaque(mi.Float, 1.0 / per_case)
         weight = flux_density * dr.maximum(d_src.z, 0.0) * area * sources.MM2_TO_M2 * inv_rays
         ray = mi.Ray3f(origin, -d_src)
-        n_cases = dr.opaque(mi.UInt32, dr.width(sun_arr))
+        n_cases = dr.opaque(mi.UInt32, dr.width(acc) // (len(COMPONENTS) * self.n_pixels))
         self._trace(acc, acc2, ray, mi.Float(weight), case, n_cases, sampler, albedo,
                     settings.max_depth, settings.rr_depth)
 

@@ -1,0 +1,50 @@
+"""Study throughput on 1 and on 2 Dask workers, the same study side by side in one run.
+
+    python benchmarks/bench_study.py [--points 6] [--rays 20000]
+
+Prints design points per minute for each worker count and their ratio (target >= 1.7x on 2
+workers). Each run starts from an empty output, so no point is skipped.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+import time
+from pathlib import Path
+
+os.environ.setdefault("DRJIT_CACHE_DIR", str(Path(__file__).resolve().parents[1] /
+                                             ".drjit-cache"))
+
+
+def main() -> None:
+    from sunsim.scenes import presets
+    from sunsim.validate.study import StudySpec, run_study
+
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--points", type=int, default=6)
+    parser.add_argument("--rays", type=int, default=20_000)
+    args = parser.parse_args()
+    desc = presets.load("suparco-dss")
+    heights = [round(3.0 + 0.25 * i, 3) for i in range(args.points)]
+    spec = StudySpec({"mask.height": heights},
+                     {"rays": args.rays, "grid": 5, "step_deg": 5.0, "repeats": 2,
+                      "albedo_rays": 0, "algorithms": ["max-pixel", "threshold-centroid"]})
+    rates = {}
+    for workers in (1, 2):
+        with tempfile.TemporaryDirectory() as tmp:
+            start = time.perf_counter()
+            run_study(desc, spec, Path(tmp) / "study.nc", workers=workers)
+            wall = time.perf_counter() - start
+        rates[workers] = args.points / wall * 60.0
+        print(f"workers={workers}: {args.points} points in {wall:.1f} s "
+              f"= {rates[workers]:.2f} points/min", flush=True)
+    ratio = rates[2] / rates[1]
+    verdict = "MET" if ratio >= 1.7 else "NOT MET"
+    print(f"speed-up on 2 workers: {ratio:.2f}x (target >= 1.7x: {verdict}); "
+          f"cores: {os.cpu_count()}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,26 @@
+"""A sweep compiles once: seeds, sun vectors and ray counts enter the kernels as opaque values,
+and case counts up to the same power of two share the padded tallies."""
+
+import drjit as dr
+from conftest import ideal_dss
+
+from sunsim.renders.render import sun_vector
+
+
+def _jit_kernels():
+    return [k for k in dr.kernel_history() if k["type"] == dr.KernelType.JIT]
+
+
+def test_new_seeds_directions_and_case_counts_reuse_the_compiled_kernels(renderer_cache):
+    r = renderer_cache(ideal_dss())
+    r.render([sun_vector(5.0, 0.0)] * 3, rays=2000, seed=1)  # compile (or load) once
+    dr.set_flag(dr.JitFlag.KernelHistory, True)
+    try:
+        dr.kernel_history()  # clear
+        r.render([sun_vector(a, -a / 2) for a in (-30.0, 0.0, 12.5, 20.0)], rays=3000, seed=99)
+        kernels = _jit_kernels()
+    finally:
+        dr.set_flag(dr.JitFlag.KernelHistory, False)
+    assert kernels, "no kernel launched"
+    hashes_fresh = [k["hash"] for k in kernels if not k["cache_hit"]]
+    assert not hashes_fresh, f"{len(hashes_fresh)} kernel(s) compiled for a new sweep"
