@@ -42,6 +42,9 @@ def render_command(
     max_depth: Annotated[int, typer.Option(help="Surface interactions per ray.", min=1)] = 8,
     output: Annotated[Path | None, typer.Option("-o", "--output",
                                                 help="EXR path (PNG written beside it).")] = None,
+    map_um: Annotated[float | None, typer.Option(
+        help="Also render an irradiance map of the detector plane in bins of this size (µm), "
+             "written as NAME.map.exr and NAME.map.png.", min=0.1)] = None,
 ) -> None:
     """Render irradiance onto the pixel grids; write an EXR and a PNG preview."""
     from rich.progress import BarColumn, Progress, TimeRemainingColumn
@@ -106,6 +109,17 @@ def render_command(
                       f"{where}; {parts}")
     png = plot_frame(frame, output.with_suffix(".png"), markers=markers)
     console.print(f"wrote {output} and {png}")
+    if map_um is not None:
+        from sunsim.renders.render import map_description
+
+        fine = Renderer(map_description(desc, map_um * 1e-3)).render(
+            [s], rays=rays, albedo_rays=albedo_rays if desc.earth else 0, seed=seed,
+            max_depth=max_depth)
+        map_exr = write_exr(fine, output.with_suffix(".map.exr"))
+        map_png = plot_frame(fine, output.with_suffix(".map.png"),
+                             title=f"irradiance map, {map_um:g} µm bins, {rays:,} rays, "
+                                   f"seed {seed}")
+        console.print(f"wrote {map_exr} and {map_png}")
 
 
 def register(app: typer.Typer) -> None:

@@ -48,3 +48,22 @@ class Renderer:
                                   aim_fraction=aim_fraction, chunk_rays=chunk_rays)
         tally = self.tracer.render(cases, settings, progress)
         return frame_from_tally(self.description, tally, cases, settings)
+
+
+MAX_MAP_BINS = 4_000_000
+
+
+def map_description(desc: SensorDescription, bin_mm: float) -> SensorDescription:
+    """``desc`` with every pixel grid replaced by fine square bins of side ``bin_mm`` (or coarser,
+    to stay under 4 M bins per detector) that cover the whole grid, dead gaps included: the
+    description an irradiance map of the detector plane is rendered with."""
+    dets = []
+    for det in desc.detector:
+        w, h = det.size
+        side = max(bin_mm, math.sqrt(w * h / MAX_MAP_BINS))
+        cols, rows = max(1, math.ceil(w / side)), max(1, math.ceil(h / side))
+        data = det.model_dump(mode="json")
+        data.update(cols=cols, rows=rows, pitch_x=w / cols, pitch_y=h / rows,
+                    active_width=w / cols, active_height=h / rows)
+        dets.append(data)
+    return desc.with_updates({"detector": dets})

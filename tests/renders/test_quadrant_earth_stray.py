@@ -3,6 +3,7 @@
 import math
 
 import numpy as np
+import pytest
 from conftest import IDEAL
 
 from sunsim.optics.analytic import albedo_irradiance_subsolar, qpd_pinhole_powers
@@ -90,3 +91,20 @@ def test_aimed_launch_is_unbiased_for_direct_and_stray_light(renderer_cache):
         assert p0 > 0
         assert abs(p0 - p1) < Z_LIMIT * math.hypot(s0, s1), (p0, p1, s0, s1)
     assert out[0.8][0][1] < 0.3 * out[0.0][0][1]  # and it pays: a smaller error
+
+
+def test_irradiance_map_collects_the_whole_spot_gaps_included(renderer_cache):
+    from sunsim.renders.render import map_description
+
+    desc = presets.load("horyu4-qpd-d1.0-h1.73").with_updates(
+        {**IDEAL, "detector[0].material": "absorber", "mask.thickness": 0.001})
+    fine = map_description(desc, 0.01)
+    det = fine.detector[0]
+    assert det.cols * det.pitch_x == pytest.approx(desc.detector[0].size[0])
+    assert det.active_width == det.pitch_x  # the map has no dead gaps
+    s = sun_vector(3.0, -2.0)
+    frame = renderer_cache(fine).render([s], rays=60_000, seed=37)
+    power = float(frame.detectors[0].power_w[0, 0].sum())
+    sigma = math.sqrt(float((frame.detectors[0].stderr_w[0, 0].astype(float) ** 2).sum()))
+    expected = 1361.0 * s[2] * math.pi * 0.5**2 * 1e-6  # the whole spot lands on the plane
+    assert abs(power - expected) < Z_LIMIT * sigma + 2e-3 * expected
