@@ -82,12 +82,20 @@ class ElectronicsModel:
         return p.quantum_efficiency * p.wavelength_nm * 1e-9 / (H_PLANCK * C_LIGHT)
 
     def fixed_pattern(self, shape: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
-        """(PRNU gain map (fraction), DSNU offset map (e-)) of this unit for a pixel grid."""
-        rng = np.random.default_rng(np.random.SeedSequence([self.params.unit_seed,
-                                                            self.detector_index]))
-        prnu = self.params.prnu_fraction * rng.standard_normal(shape)
-        dsnu = self.params.dsnu_e * rng.standard_normal(shape)
-        return prnu, dsnu
+        """(PRNU gain map (fraction), DSNU offset map (e-)) of this unit for a pixel grid.
+
+        Fixed per unit, so drawn once per grid shape and kept (read-only).
+        """
+        cache = self.__dict__.setdefault("_fixed_patterns", {})
+        key = tuple(shape)
+        if key not in cache:
+            rng = np.random.default_rng(np.random.SeedSequence([self.params.unit_seed,
+                                                                self.detector_index]))
+            prnu = self.params.prnu_fraction * rng.standard_normal(key)
+            dsnu = self.params.dsnu_e * rng.standard_normal(key)
+            prnu.flags.writeable = dsnu.flags.writeable = False
+            cache[key] = (prnu, dsnu)
+        return cache[key]
 
     @staticmethod
     def _grid(power: np.ndarray) -> tuple[int, ...]:

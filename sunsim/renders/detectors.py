@@ -3,6 +3,7 @@
 Connection (next-event estimation towards the detectors) is what keeps stray light smooth:
 every diffuse or glossy scattering vertex sends its flux straight to a uniformly sampled point
 of each detector, instead of waiting for the random walk to land on a 0.1 mm-high pixel row.
+Any glass on the way counts as an occluder; the random walk carries those paths instead.
 """
 
 from __future__ import annotations
@@ -67,14 +68,11 @@ class DetectorGrids:
             ok |= sel
         return pix, ok
 
-    def connect(self, scene, si, bsdf, ctx, k: int, u, active):
-        """Next-event estimate from scattering point ``si`` to detector ``k``.
-
-        Samples a point uniformly over the whole grid (area A, mm²) and returns
-        ``(pixel, ok, value)`` where ``value`` = f·cos θ_o · cos θ_det / d² · A · absorptance:
-        the fraction of the vertex's flux absorbed there (zero if occluded; any glass counts as
-        an occluder, and the random walk carries those paths instead).
-        """
+    def connection(self, si, k: int, u):
+        """A uniformly sampled point of detector ``k``'s whole grid (area A, mm²) seen from
+        ``si``: ``(direction, geometry, pixel, on_active, q)`` where ``geometry`` =
+        cos θ_det / d² · A · absorptance (1/sr·… so that f·cos θ_o · geometry is the fraction of
+        the vertex's flux absorbed there); zero when the point faces away."""
         det = self.desc.detector[k]
         w, h = det.size
         lx, ly = (u.x - 0.5) * w, (u.y - 0.5) * h
@@ -88,9 +86,6 @@ class DetectorGrids:
         wo = d * dr.rsqrt(dist2)
         cos_det = -dr.dot(wo, normal)  # light must arrive on the detector's front (+z) side
         pix, on = self.from_local(k, lx, ly)
-        ok = active & on & (cos_det > 0.0)
-        f = bsdf.eval(ctx, si, si.to_local(wo), ok)[0]
-        ok &= f > 0.0
-        ok &= ~scene.ray_test(si.spawn_ray_to(q), ok)
-        value = f * cos_det / dist2 * (w * h) * absorptance(self.materials[k], cos_det)
-        return pix, ok, dr.select(ok, value, 0.0)
+        geometry = dr.select(cos_det > 0.0, cos_det / dist2 * (w * h)
+                             * absorptance(self.materials[k], cos_det), 0.0)
+        return wo, geometry, pix, on & (cos_det > 0.0), q

@@ -123,12 +123,15 @@ class LightTracer:
         n_cases = len(cases)
         # Dr.Jit bakes a scatter target's size into the kernel: tallies are padded to a power of
         # two of cases, so sweeps of 5 to 8 cases (say) share one compiled kernel.
-        padded = 1 << max(0, (n_cases - 1).bit_length())
+        # At least two, so that a one-case gather never turns into a scalar load whose alignment
+        # (and so whose kernel) depends on the NumPy buffer.
+        padded = max(2, 1 << max(0, (n_cases - 1).bit_length()))
         size = len(COMPONENTS) * padded * self.n_pixels
         acc = dr.zeros(mi.Float64, size)
         acc2 = dr.zeros(mi.Float64, size)
         rays = np.zeros((len(COMPONENTS), n_cases), np.int64)
         suns = np.array([c.sun for c in cases], float)
+        suns = np.vstack([suns, np.repeat(suns[-1:], padded - n_cases, axis=0)])
         sun_arr = mi.Vector3f(*(mi.Float(suns[:, k].astype(np.float32)) for k in range(3)))
         passes = []
         if "direct" in settings.components or "stray" in settings.components:
@@ -141,6 +144,7 @@ class LightTracer:
         for albedo, per_case in passes:
             nadirs = np.array([c.nadir or earth.nadir_vector() for c in cases]
                               if albedo else [(0.0, 0.0, 1.0)] * n_cases, float)
+            nadirs = np.vstack([nadirs, np.repeat(nadirs[-1:], padded - n_cases, axis=0)])
             nadir_arr = mi.Vector3f(*(mi.Float(nadirs[:, k].astype(np.float32))
                                       for k in range(3)))
             total = per_case * n_cases
@@ -254,20 +258,29 @@ class LightTracer:
                 wo[sel] = bs.wo
                 new_beta[sel] = beta * w[0]
                 if connects:
-                    sel_nee = sel & (depth + 1 < max_depth)
-                    connects_here |= sel_nee
-                    for k in range(len(self.desc.detector)):
-                        u_det = mi.Point2f(sampler.next_float32(), sampler.next_float32())
-                        pix, ok, value = self.grids.connect(scene, si, bsdf, ctx, k, u_det,
-                                                            sel_nee)
-                        slot = (stray_comp * n_cases + case) * self.n_pixels + pix
-                        deposit = mi.Float64(weight * beta * value)
-                        dr.scatter_reduce(dr.ReduceOp.Add, acc, deposit, slot, ok)
-                        dr.scatter_reduce(dr.ReduceOp.Add, acc2, deposit * deposit, slot, ok)
+                    connects_here |= sel
+            connects_here &= depth + 1 < max_depth
+            # -- next-event estimates: one shadow ray per detector, whatever the material
+            for k in range(len(self.desc.detector)):
+                u_det = mi.Point2f(sampler.next_float32(), sampler.next_float32())
+                to_det, geometry, pix, ok, q = self.grids.connection(si, k, u_det)
+                ok &= connects_here
+                local = si.to_local(to_det)
+                f = mi.Float(0.0)
+                for code, bsdf, connects in self._opaque_bsdfs:
+                    if connects:
+                        f += bsdf.eval(ctx, si, local, ok & (mat == code))[0]
+                ok &= f > 0.0
+                ok &= ~scene.ray_test(si.spawn_ray_to(q), ok)
+                slot = (stray_comp * n_cases + case) * self.n_pixels + pix
+                deposit = mi.Float64(weight * beta * f * geometry)
+                dr.scatter_reduce(dr.ReduceOp.Add, acc, deposit, slot, ok)
+                dr.scatter_reduce(dr.ReduceOp.Add, acc2, deposit * deposit, slot, ok)
             # -- detection: the absorbed part lands in the pixel under the hit, if active area
             absorbed = dr.maximum(beta - new_beta, 0.0)
             pix, hit_active = self.grids.locate(si.p, part, is_det)
-            hit_active &= ~connected
+            # front-side hits only (the grid's normal is its +z); connected paths are counted
+            hit_active &= ~connected & (mi.Frame3f.cos_theta(si.wi) > 0.0)
             comp = mi.UInt32(1) if albedo else dr.select(scattered, mi.UInt32(2), mi.UInt32(0))
             slot = (comp * n_cases + case) * self.n_pixels + pix
             deposit = mi.Float64(weight * absorbed)
