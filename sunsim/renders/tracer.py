@@ -2,10 +2,11 @@
 """Forward Monte Carlo light tracer in Dr.Jit over a sensor's ``mi.Scene``.
 
 Rays leave the Sun's disk or the Earth's disk, pass the sensor's openings, refract and reflect in
-the filter glass (with Beer–Lambert absorption on the refracted path), scatter off the mask,
-housing and detector surfaces through their Mitsuba BSDFs, and deposit the flux each detector
-absorbs into the pixel whose active area they land on. Pixel sums and sums of squared weights
-accumulate in Float64 for every case, so every pixel carries its Monte Carlo standard error.
+the filter glass (s or p polarised Fresnel faces, Beer–Lambert absorption on the refracted
+path), scatter off the mask, housing and detector surfaces through their Mitsuba BSDFs, and
+deposit the flux each detector absorbs into the pixel whose active area they land on. Pixel sums
+and sums of squared weights accumulate in Float64 for every case, so every pixel carries its
+Monte Carlo standard error.
 
 Components: 0 = direct sun (unscattered), 1 = Earth albedo (all paths), 2 = stray sun light
 (scattered at least once, Fresnel reflections in the glass included).
@@ -103,8 +104,9 @@ class LightTracer:
         self.sun_radius_table = mi.Float(sources.sun_inverse_cdf(self.sun).astype(np.float32))
         if self.filter is not None:
             cos_i = np.linspace(0.0, 1.0, FRESNEL_TABLE_SIZE)
-            refl = self.filter.face_reflectance(np.arccos(cos_i))
-            self.fresnel_table = mi.Float(refl.astype(np.float32))
+            rs, rp = self.filter.face_rs_rp(np.arccos(cos_i))
+            self.fresnel_s = mi.Float(np.asarray(rs, np.float32))
+            self.fresnel_p = mi.Float(np.asarray(rp, np.float32))
         # (code, BSDF, connects): glossy and diffuse surfaces send next-event estimates to the
         # detectors; smooth (delta) ones cannot.
         self._opaque_bsdfs = [
@@ -210,6 +212,10 @@ class LightTracer:
         # Glass absorption is deterministic and common to every path; roulette must ignore it.
         absorbed_in_glass = mi.Float(1.0)
         scattered = mi.Bool(False)
+        # Each path carries one linear polarisation (s or p with respect to the glass faces,
+        # which are parallel), so a slab transmits ½Σ(1−R_s,p)²·T_i; opaque surfaces
+        # depolarise: the state is drawn again after each of them.
+        s_polarised = sampler.next_float32() < 0.5
         # True while the path's last vertex was connected to the detectors by next-event
         # estimation (and no glass lies since): its own detector hits are then already counted.
         connected = mi.Bool(False)
@@ -240,8 +246,9 @@ class LightTracer:
                 absorbed_in_glass[inside_path] *= dr.exp(-sigma * si.t)
                 f_exact, cos_t, _, eta_ti = mi.fresnel(cos_i, self.filter.refractive_index)
                 cos_ext = dr.select(from_inside, dr.abs(cos_t), dr.abs(cos_i))
-                refl = dr.select(f_exact >= 1.0, 1.0, sources.lerp_table(self.fresnel_table,
-                                                                          cos_ext))
+                face = dr.select(s_polarised, sources.lerp_table(self.fresnel_s, cos_ext),
+                                 sources.lerp_table(self.fresnel_p, cos_ext))
+                refl = dr.select(f_exact >= 1.0, 1.0, face)
                 reflect = sampler.next_float32() < refl
                 wo_f = dr.select(reflect, mi.reflect(si.wi), mi.refract(si.wi, cos_t, eta_ti))
                 wo[is_filter] = wo_f
@@ -287,6 +294,8 @@ class LightTracer:
             dr.scatter_reduce(dr.ReduceOp.Add, acc, deposit, slot, hit_active)
             dr.scatter_reduce(dr.ReduceOp.Add, acc2, deposit * deposit, slot, hit_active)
             connected = connects_here
+            s_polarised = dr.select(active & ~is_filter, sampler.next_float32() < 0.5,
+                                    s_polarised)
             scattered |= active & ~is_filter
             beta = new_beta
             depth += 1

@@ -27,14 +27,14 @@ def _expected_total(desc, alpha_deg):
     w = desc.mask.openings[0].width
     flt = FilterModel.from_scene(desc.filter)
     theta = math.radians(abs(alpha_deg))
-    transmit = (1 - flt.face_reflectance(theta)) ** 2 * flt.internal_transmittance(theta)
+    transmit = flt.transmittance(theta)  # ½Σ(1−R_s,p)²·T0^(1/cos θ_t), the direct beam
     width = w - t * abs(s[0] / s[2])  # the walls vignette the slit
     return 1361.0 * s[2] * width * 0.125 * 1e-6 * float(transmit)
 
 
 @pytest.mark.parametrize("alpha_deg", [0.0, 40.0])
 def test_energy_and_filter_law(alpha_deg, renderer_cache):
-    """Σ pixel power = E cosθ (w − t tanθ) H (1−R)² T0^(1/cos θ_t), at 0° and 40°."""
+    """Σ pixel power = E cosθ (w − t tanθ) H ½Σ(1−R_s,p)² T0^(1/cos θ_t), at 0° and 40°."""
     desc = ideal_dss(**{"filter.optical_density": 1.0})
     frame = renderer_cache(desc).render([sun_vector(alpha_deg, 0.0)], rays=RAYS, seed=3)
     power, err = _alpha_direct(frame)
@@ -59,7 +59,7 @@ def test_band_centre_and_profile_match_the_thin_slit_model(renderer_cache):
     s = np.array(sun_vector(alpha, 0.0))
     flt = FilterModel.from_scene(desc.filter)
     theta = math.radians(alpha)
-    transmit = (1 - flt.face_reflectance(theta)) ** 2 * flt.internal_transmittance(theta)
+    transmit = flt.transmittance(theta)
     model = thin_slit_profile(s, n_pixels=1024, pitch_mm=0.0078, active_width_mm=0.0078,
                               active_height_mm=0.125, slit_width_mm=0.05, height_mm=3.99,
                               sun=SunModel.from_scene(desc.sun), transmittance=float(transmit))
@@ -117,3 +117,22 @@ def test_doubling_the_launch_margin_changes_nothing_beyond_noise(renderer_cache)
         totals.append((power.sum(), math.sqrt((err**2).sum())))
     (p1, s1), (p2, s2) = totals
     assert abs(p1 - p2) < Z_LIMIT * math.hypot(s1, s2)
+
+
+def test_oblique_filter_transmission_resolves_polarisation(renderer_cache):
+    """At 65° the slab's direct transmission is ½Σ(1−R_s,p)²·T_i, 1.6 % above the unpolarised
+    (1−R̄)²·T_i; the rendered fraction follows the polarisation-resolved law."""
+    alpha = 65.0
+    desc = ideal_dss(**{"filter.optical_density": 1.0, "mask.height": 1.5})
+    frame = renderer_cache(desc).render([sun_vector(alpha, 0.0)], rays=400_000, seed=17)
+    power, err = _alpha_direct(frame)
+    total, sigma = power.sum(), math.sqrt((err**2).sum())
+    s = np.array(sun_vector(alpha, 0.0))
+    flt = FilterModel.from_scene(desc.filter)
+    theta = math.radians(alpha)
+    geometric = 1361.0 * s[2] * (0.05 - 0.02 * s[0] / s[2]) * 0.125e-6
+    polarised = geometric * float(flt.transmittance(theta))
+    unpolarised = geometric * float((1 - flt.face_reflectance(theta)) ** 2
+                                    * flt.internal_transmittance(theta))
+    assert abs(total - polarised) < Z_LIMIT * sigma, (total, polarised, sigma)
+    assert abs(total - polarised) < abs(total - unpolarised)
