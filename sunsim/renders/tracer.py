@@ -170,8 +170,11 @@ class LightTracer:
                 earth: Earth | None, settings: RenderSettings) -> None:
         idx = dr.opaque(mi.UInt32, start) + dr.arange(mi.UInt32, count)
         case = idx // dr.opaque(mi.UInt32, per_case)
-        seq = mi.UInt64(idx) + dr.opaque(mi.UInt64, (1 << 40) if albedo else 0)
-        sampler = mi.PCG32(count, dr.opaque(mi.UInt64, settings.seed), seq)
+        # PCG32 streams that share one state and differ only in their increment are correlated:
+        # every ray gets its own TEA-scrambled state (as Mitsuba's independent sampler does).
+        key = int(np.random.SeedSequence([settings.seed, int(albedo)]).generate_state(1)[0])
+        state = mi.sample_tea_64(idx, dr.opaque(mi.UInt32, key), 6)
+        sampler = mi.PCG32(count, state, mi.UInt64(idx))
         s_dir = dr.gather(mi.Vector3f, sun_arr, case)
         region = sources.launch_region(self.desc, settings.margin_mm)
         e_sun = self.sun.irradiance_w_m2
