@@ -22,9 +22,9 @@ app = typer.Typer(
 
 def _register() -> None:
     # Command modules import heavy libraries lazily inside their commands, so --help stays fast.
-    from sunsim.cli import accuracy, render, scene, study
+    from sunsim.cli import accuracy, device, render, scene, study, validate
 
-    for module in (scene, render, accuracy, study):
+    for module in (scene, render, accuracy, study, validate, device):
         module.register(app)
 
 

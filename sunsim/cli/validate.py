@@ -1,0 +1,56 @@
+"""``sunsim validate``: regenerate the validation report (renderer, albedo, algorithms)."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+
+def validate_command(
+    quick: Annotated[bool, typer.Option(
+        "--quick", help="Small ray budgets: every section in about a minute.")] = False,
+    output: Annotated[Path, typer.Option(
+        "-o", "--output", help="Report folder (its earlier report files are replaced).")]
+    = Path("renders/validation"),
+) -> None:
+    """Write report.md, report.json and the figures; exit 1 if a closed-form check disagrees."""
+    from rich.progress import BarColumn, Progress, TaskProgressColumn, TimeElapsedColumn
+
+    from sunsim.cli.console import wide_console
+    from sunsim.validate.report import write_report
+
+    console = wide_console()
+    start = time.perf_counter()
+    with Progress("[progress.description]{task.description}", BarColumn(),
+                  TaskProgressColumn(), TimeElapsedColumn(), console=console,
+                  transient=True) as bar:
+        tasks: dict[str, int] = {}
+
+        def progress(stage: str, done: int, total: int) -> None:
+            if stage not in tasks:
+                tasks[stage] = bar.add_task(stage, total=max(total, 1))
+            bar.update(tasks[stage], completed=done, total=max(total, 1))
+
+        path = write_report(output, quick=quick, progress=progress)
+    data = json.loads((path.parent / "report.json").read_text(encoding="utf-8"))
+    checks = [(n, c) for n, s in data["sections"].items() for c in s["checks"]]
+    failed = [(n, c) for n, c in checks if not c["pass"]]
+    for n, s in data["sections"].items():
+        ok = sum(c["pass"] for c in s["checks"])
+        verdict = f"{ok}/{len(s['checks'])} checks agree" if s["checks"] else "study, no checks"
+        console.print(f"§{n} {s['title']}: {verdict}, {s['runtime_s']:.1f} s")
+    for n, c in failed:
+        console.print(f"[red]§{n} disagrees:[/] {c['name']}: measured {c['measured_text']}, "
+                      f"expected {c['expected_text']}, σ {c['sigma_text']}")
+    console.print(f"wrote {path} in {time.perf_counter() - start:.1f} s")
+    if failed:
+        raise typer.Exit(1)
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``validate`` to the CLI."""
+    app.command("validate")(validate_command)

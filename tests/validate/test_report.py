@@ -1,0 +1,94 @@
+"""The quick validation report: complete, self-consistent, and agreeing with its closed forms.
+
+One quick run (small ray budgets, fixed seeds) writes the report; the checks read it back: every
+section heading is there, every linked figure exists, every closed-form check stated in
+report.json agrees within its own stated Monte Carlo error, and the text shows the numbers the
+JSON holds.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import time
+
+import pytest
+
+from sunsim.validate.report import Z_LIMIT, section_functions, write_report
+
+QUICK_LIMIT_S = 90.0
+
+
+@pytest.fixture(scope="module")
+def quick_report(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("validation")
+    stale = folder / "s9_stale_figure.png"
+    stale.write_bytes(b"old")
+    stages = []
+    start = time.perf_counter()
+    path = write_report(folder, quick=True, progress=lambda s, d, t: stages.append(s))
+    elapsed = time.perf_counter() - start
+    data = json.loads((folder / "report.json").read_text(encoding="utf-8"))
+    return {"folder": folder, "path": path, "md": path.read_text(encoding="utf-8"),
+            "data": data, "elapsed": elapsed, "stages": stages, "stale": stale}
+
+
+def test_quick_report_runs_in_time_and_replaces_old_files(quick_report):
+    assert quick_report["elapsed"] < QUICK_LIMIT_S, quick_report["elapsed"]
+    assert quick_report["path"].name == "report.md"
+    assert not quick_report["stale"].exists()  # an earlier report's figure is cleared
+    assert "report sections" in quick_report["stages"]
+    assert quick_report["data"]["quick"] is True
+    leftovers = [p.name for p in quick_report["folder"].iterdir() if p.name.startswith(".")]
+    assert leftovers == []  # no temporary files survive the atomic writes
+
+
+def test_every_section_heading_and_figure_is_present(quick_report):
+    md, folder = quick_report["md"], quick_report["folder"]
+    for number, title, _ in section_functions():
+        assert f"## {number}. {title}" in md, title
+        section = quick_report["data"]["sections"][str(number)]
+        assert section["title"] == title
+        assert section["figures"], f"section {number} has no figure"
+    linked = re.findall(r"!\[[^\]]*\]\(([^)]+\.png)\)", md)
+    assert len(linked) >= 7
+    for name in linked:
+        png = folder / name
+        assert png.is_file(), name
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
+    # every figure states the rays and seeds behind it
+    captions = re.findall(r"\*Figure [^*]+\*", md)
+    assert len(captions) == len(linked)
+    assert all("rays:" in c and "seeds:" in c for c in captions)
+
+
+def test_stated_numbers_agree_with_their_closed_forms(quick_report):
+    data, md = quick_report["data"], quick_report["md"]
+    checks = [c for s in data["sections"].values() for c in s["checks"]]
+    assert len(checks) >= 30
+    assert data["z_limit"] == Z_LIMIT
+    by_section = {n: len(s["checks"]) for n, s in data["sections"].items()}
+    for n in ("1", "2", "6"):
+        assert by_section[n] > 0, n  # the closed-form sections carry checks
+    for c in checks:
+        assert c["sigma"] is not None, c["name"]
+        assert c["sigma"] >= 0, c["name"]
+        assert abs(c["measured"] - c["expected"]) <= Z_LIMIT * c["sigma"] + c["tolerance"], c
+        assert c["pass"] is True, c["name"]
+        assert c["measured_text"] in md, c["name"]  # the report states what the JSON holds
+    assert "Disagreements with the closed forms" not in md
+
+
+def test_study_sections_state_their_headline_numbers(quick_report):
+    sections = quick_report["data"]["sections"]
+    albedo = sections["3"]["values"]
+    # Earth light a cosine sensor takes for sunlight costs it degrees; the DSS far less.
+    assert max(albedo["cosine_error_deg"]) > 1.0
+    worst_dss = max(v for row in albedo["dss_error_deg"] for v in row if v is not None)
+    assert worst_dss < min(abs(e) for e in albedo["cosine_error_deg"] if abs(e) > 1.0)
+    convention = sections["6"]["values"]
+    assert convention["exact coupled: max_deg"] > 1.0  # the documents' 1/cos coupling errs
+    assert convention["exact projected: max_deg"] < 1e-9
+    assert sections["5"]["values"].get("available") in (True, False)
+    crb = sections["7"]["values"]
+    assert any(key.endswith("crb_efficiency") for key in crb)
