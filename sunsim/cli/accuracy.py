@@ -17,26 +17,16 @@ def run_and_report(scene: str, *, rays: int, step: float, fov: float | None, rep
                    grid: int, algorithms: list[str] | None, seed: int,
                    output: Path | None) -> None:
     """Run the workflow with rich progress bars and print the score table."""
-    from rich.progress import BarColumn, Progress, TaskProgressColumn, TimeElapsedColumn
     from rich.table import Table
 
-    from sunsim.cli.console import wide_console
+    from sunsim.cli.console import staged_progress, wide_console
     from sunsim.validate.accuracy import AccuracyConfig, accuracy
 
     cfg = AccuracyConfig(rays=rays, step_deg=step, fov_deg=fov, repeats=repeats, grid=grid,
                          algorithms=tuple(algorithms) if algorithms else None, seed=seed)
     console = wide_console()
     start = time.perf_counter()
-    with Progress("[progress.description]{task.description}", BarColumn(),
-                  TaskProgressColumn(), TimeElapsedColumn(), console=console,
-                  transient=True) as bar:
-        tasks: dict[str, int] = {}
-
-        def progress(stage: str, done: int, total: int) -> None:
-            if stage not in tasks:
-                tasks[stage] = bar.add_task(stage, total=max(total, 1))
-            bar.update(tasks[stage], completed=done, total=max(total, 1))
-
+    with staged_progress(console) as progress:
         ds = accuracy(scene, cfg, output=str(output) if output else None, progress=progress)
     elapsed = time.perf_counter() - start
     if ds.attrs.get("kind") == "qpd":

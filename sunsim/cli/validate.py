@@ -18,23 +18,13 @@ def validate_command(
     = Path("renders/validation"),
 ) -> None:
     """Write report.md, report.json and the figures; exit 1 if a closed-form check disagrees."""
-    from rich.progress import BarColumn, Progress, TaskProgressColumn, TimeElapsedColumn
 
-    from sunsim.cli.console import wide_console
+    from sunsim.cli.console import staged_progress, wide_console
     from sunsim.validate.report import write_report
 
     console = wide_console()
     start = time.perf_counter()
-    with Progress("[progress.description]{task.description}", BarColumn(),
-                  TaskProgressColumn(), TimeElapsedColumn(), console=console,
-                  transient=True) as bar:
-        tasks: dict[str, int] = {}
-
-        def progress(stage: str, done: int, total: int) -> None:
-            if stage not in tasks:
-                tasks[stage] = bar.add_task(stage, total=max(total, 1))
-            bar.update(tasks[stage], completed=done, total=max(total, 1))
-
+    with staged_progress(console) as progress:
         path = write_report(output, quick=quick, progress=progress)
     data = json.loads((path.parent / "report.json").read_text(encoding="utf-8"))
     checks = [(n, c) for n, s in data["sections"].items() for c in s["checks"]]

@@ -15,10 +15,7 @@ and the residual variance: ``cov = s² (JᵀJ)⁻¹`` with ``s² = Σr² / (n �
 
 from __future__ import annotations
 
-import contextlib
 import math
-import os
-import tempfile
 import tomllib
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields
@@ -30,6 +27,7 @@ import tomli_w
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import least_squares
 
+from sunsim.atomic import atomic_bytes
 from sunsim.errors import SunsimInputError
 
 Model = Literal["projected", "coupled"]
@@ -216,19 +214,7 @@ def save_calibration(
         doc["notes"] = notes
     doc["arrays"] = {name: asdict(cal) for name, cal in calibrations.items()}
     data = tomli_w.dumps(doc).encode("utf-8")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
-    return path
+    return atomic_bytes(path, data)
 
 
 def load_calibration(path: str | Path) -> dict[str, ArrayCalibration]:

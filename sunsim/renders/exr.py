@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import OpenEXR
 
+from sunsim.atomic import atomic_write
 from sunsim.errors import SunsimInputError
 from sunsim.renders.frame import COMPONENTS, DetectorFrame, Frame
 
@@ -51,15 +52,11 @@ def write_exr(frame: Frame, path: str | Path) -> Path:
                 channels[f"case{k}.{comp}.power"] = np.ascontiguousarray(det.power_w[c, k])
                 channels[f"case{k}.{comp}.stderr"] = np.ascontiguousarray(det.stderr_w[c, k])
         parts.append(OpenEXR.Part(header, channels, name=det.label))
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".exr")
-    os.close(fd)
-    try:
+    def write(tmp: str) -> None:
         with OpenEXR.File(parts) as out:
             out.write(tmp)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+
+    atomic_write(path, write)
     return path
 
 

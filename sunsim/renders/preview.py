@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sunsim.atomic import atomic_figure
 from sunsim.renders.frame import COMPONENTS, Frame
 
 
@@ -54,8 +55,4 @@ def plot_frame(frame: Frame, path: str | Path, case: int = 0,
     fig.suptitle(title or f"sun = ({s[0]:.4f}, {s[1]:.4f}, {s[2]:.4f}); "
                  f"{frame.rays:,} rays/case, seed {frame.seed}", fontsize=9)
     fig.tight_layout()
-    tmp = path.with_suffix(".tmp.png")
-    fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    os.replace(tmp, path)
-    return path
+    return atomic_figure(fig, path)

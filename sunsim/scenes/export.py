@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 from xml.sax.saxutils import quoteattr
 
+from sunsim.atomic import atomic_bytes, atomic_figure
 from sunsim.scenes.geometry import Part, build_parts
 from sunsim.scenes.model import SensorDescription
 
@@ -27,10 +26,10 @@ def export_scene(desc: SensorDescription, out_dir: str | Path) -> dict[str, Path
     for part in parts:
         for ext in ("ply", "stl"):
             path = out / "parts" / f"{part.name}.{ext}"
-            _atomic_write_bytes(path, part.mesh.export(file_type=ext))
+            atomic_bytes(path, part.mesh.export(file_type=ext))
             written[f"{part.name}.{ext}"] = path
     xml_path = out / "scene.xml"
-    _atomic_write_bytes(xml_path, scene_xml(desc, parts).encode("utf-8"))
+    atomic_bytes(xml_path, scene_xml(desc, parts).encode("utf-8"))
     written["xml"] = xml_path
     png = out / "geometry.png"
     plot_geometry(desc, parts, png)
@@ -113,14 +112,4 @@ def plot_geometry(desc: SensorDescription, parts: list[Part], path: Path) -> Non
     ax.set(xlim=(-sx / 2, sx / 2), ylim=(-sy / 2, sy / 2), aspect="equal",
            xlabel="x (mm)", ylabel="y (mm)", title="top view: mask openings over detectors")
     fig.tight_layout()
-    tmp = path.with_suffix(".tmp.png")
-    fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    os.replace(tmp, path)
-
-
-def _atomic_write_bytes(path: Path, data: bytes) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    with os.fdopen(fd, "wb") as fh:
-        fh.write(data)
-    os.replace(tmp, path)
+    atomic_figure(fig, path)

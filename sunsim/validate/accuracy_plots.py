@@ -9,40 +9,12 @@
 
 from __future__ import annotations
 
-import contextlib
-import os
-import tempfile
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import xarray as xr
 
-
-def _atomic(path: Path, write: Callable[[str], None]) -> Path:
-    """Call ``write(tmp)`` on a temporary file beside ``path``, then ``os.replace`` it."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
-    try:
-        write(tmp)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
-    return path
-
-
-def _figure_writer(fig: object) -> Callable[[str], None]:
-    import matplotlib.pyplot as plt
-
-    def write(tmp: str) -> None:
-        fig.savefig(tmp, dpi=110, format="png")
-        plt.close(fig)
-
-    return write
+from sunsim.atomic import atomic_figure, atomic_write
 
 
 def plot_error_vs_angle(ds: xr.Dataset, path: Path, solver: str = "coupled") -> Path:
@@ -82,7 +54,7 @@ def plot_error_vs_angle(ds: xr.Dataset, path: Path, solver: str = "coupled") -> 
     axes[1].legend(fontsize=7)
     fig.suptitle(f"{ds.attrs['scene']}: error against angle")
     fig.tight_layout()
-    return _atomic(path, _figure_writer(fig))
+    return atomic_figure(fig, path)
 
 
 def plot_error_map(ds: xr.Dataset, path: Path, solver: str = "coupled") -> Path:
@@ -118,13 +90,13 @@ def plot_error_map(ds: xr.Dataset, path: Path, solver: str = "coupled") -> Path:
         ax.set_aspect("equal")
     fig.colorbar(sc, ax=axes.ravel().tolist(), label="mean angle error (deg)")
     fig.suptitle(f"{ds.attrs['scene']}: angle error over the FOV (x: invalid)")
-    return _atomic(path, _figure_writer(fig))
+    return atomic_figure(fig, path)
 
 
 def write_outputs(ds: xr.Dataset, folder: str | Path) -> list[Path]:
     """Write the dataset (``accuracy.nc``) and the plots into ``folder``; returns the paths."""
     folder = Path(folder)
-    nc = _atomic(folder / "accuracy.nc", ds.to_netcdf)
+    nc = atomic_write(folder / "accuracy.nc", ds.to_netcdf)
     out = [nc, plot_error_vs_angle(ds, folder / "error_vs_angle.png",
                                    solver=str(ds["solver"].values[0]))]
     out += [plot_error_map(ds, folder / f"error_map_{s}.png", solver=str(s))

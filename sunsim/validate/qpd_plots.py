@@ -14,12 +14,8 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from sunsim.validate.accuracy_plots import (
-    _atomic,
-    _figure_writer,
-    plot_error_map,
-    plot_error_vs_angle,
-)
+from sunsim.atomic import atomic_figure, atomic_write
+from sunsim.validate.accuracy_plots import plot_error_map, plot_error_vs_angle
 
 ERROR_KEYS = ("error_deg", "error_alpha_deg", "error_beta_deg")
 
@@ -60,7 +56,7 @@ def plot_calibration(ds: xr.Dataset, path: Path) -> Path:
     axes[1].legend(fontsize=7)
     fig.suptitle(f"{ds.attrs['scene']}: QPD calibration")
     fig.tight_layout()
-    return _atomic(path, _figure_writer(fig))
+    return atomic_figure(fig, path)
 
 
 def write_qpd_outputs(ds: xr.Dataset, folder: str | Path) -> list[Path]:
@@ -68,7 +64,7 @@ def write_qpd_outputs(ds: xr.Dataset, folder: str | Path) -> list[Path]:
     folder = Path(folder)
     view = dss_view(ds)
     solver = str(ds.attrs["solver"])
-    return [_atomic(folder / "accuracy.nc", ds.to_netcdf),
+    return [atomic_write(folder / "accuracy.nc", ds.to_netcdf),
             plot_error_vs_angle(view, folder / "error_vs_angle.png", solver=solver),
             plot_error_map(view, folder / "error_map.png", solver=solver),
             plot_calibration(ds, folder / "calibration.png")]

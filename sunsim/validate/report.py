@@ -17,12 +17,9 @@ top of the report, never hidden.
 
 from __future__ import annotations
 
-import contextlib
 import json
 import math
-import os
 import re
-import tempfile
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -30,6 +27,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from sunsim.atomic import atomic_figure, atomic_text
 
 #: |z| beyond this is a 1-in-10⁵ event for a correct estimator (two-sided normal).
 Z_LIMIT = 4.5
@@ -51,29 +50,6 @@ def fmt(value: float, digits: int = 4) -> str:
     if value is None or not np.isfinite(value):
         return "n/a"
     return f"{float(value):.{digits}g}"
-
-
-def atomic_write(path: Path, write: Callable[[str], None]) -> Path:
-    """Call ``write(tmp)`` on a temporary file beside ``path``, then ``os.replace`` it."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
-    try:
-        write(tmp)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
-    return path
-
-
-def _write_text(text: str) -> Callable[[str], None]:
-    def write(tmp: str) -> None:
-        Path(tmp).write_text(text, encoding="utf-8")
-
-    return write
 
 
 def clear_report_files(folder: Path) -> list[Path]:
@@ -194,17 +170,10 @@ class Report:
 
     def figure(self, name: str, fig: Any, caption: str, *, rays: str, seeds: str) -> Path:
         """Save ``fig`` as ``<name>.png`` (stamped with rays and seeds) and link it."""
-        import matplotlib.pyplot as plt
 
         stamp = f"rays: {rays}; seeds: {seeds}"
         fig.text(0.005, 0.005, stamp, fontsize=7, color="0.35", ha="left", va="bottom")
-        path = self.folder / f"{name}.png"
-
-        def write(tmp: str) -> None:
-            fig.savefig(tmp, dpi=110, format="png")
-            plt.close(fig)
-
-        atomic_write(path, write)
+        path = atomic_figure(fig, self.folder / f"{name}.png")
         self.current.figures.append(path.name)
         self.text(f"![{name}]({path.name})", f"*Figure {name}: {caption} — {stamp}.*")
         return path
@@ -313,5 +282,5 @@ def write_report(folder: str | Path = "renders/validation", quick: bool = False,
     runtime = time.perf_counter() - start
     versions = frame_versions()
     data = report.json_data(runtime, versions)
-    atomic_write(folder / "report.json", _write_text(json.dumps(data, indent=1) + "\n"))
-    return atomic_write(folder / "report.md", _write_text(report.markdown(runtime, versions)))
+    atomic_text(folder / "report.json", json.dumps(data, indent=1) + "\n")
+    return atomic_text(folder / "report.md", report.markdown(runtime, versions))

@@ -11,7 +11,6 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import tempfile
 import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -22,6 +21,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
+from sunsim.atomic import atomic_write
 from sunsim.errors import SunsimInputError
 from sunsim.scenes.loading import apply_updates, dumps, loads
 from sunsim.scenes.model import SensorDescription
@@ -143,15 +143,7 @@ def evaluate_point(scene_toml: str, point: dict[str, Any], options: dict[str, An
 
 
 def _atomic_netcdf(ds: xr.Dataset, path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".nc")
-    os.close(fd)
-    try:
-        ds.to_netcdf(tmp, engine="netcdf4")
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    atomic_write(path, lambda tmp: ds.to_netcdf(tmp, engine="netcdf4"))
 
 
 def assemble(spec: StudySpec, parts_dir: Path) -> xr.Dataset:

@@ -3,19 +3,17 @@
 from __future__ import annotations
 
 import json
-import os
 from itertools import combinations
 from pathlib import Path
 
 import numpy as np
 import xarray as xr
 
+from sunsim.atomic import atomic_figure
+
 
 def _save(fig, path: Path) -> Path:
-    tmp = path.with_suffix(".tmp.png")
-    fig.savefig(tmp, dpi=110)
-    os.replace(tmp, path)
-    return path
+    return atomic_figure(fig, path)
 
 
 def write_study_plots(ds: xr.Dataset, folder: str | Path) -> list[Path]:
