@@ -62,20 +62,19 @@ def test_interrupted_study_resumes_to_the_same_dataset(tmp_path):
 
 
 def test_a_killed_worker_still_ends_in_a_complete_dataset(tmp_path):
-    from dask.distributed import Client, LocalCluster
+    from dask.distributed import LocalCluster
 
     desc = presets.load("suparco-dss")
     spec = StudySpec({"mask.height": [3.5, 4.0, 4.5]}, TINY)
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=None) as cluster, Client(cluster) as client:
+                      dashboard_address=None) as cluster:
         killed = []
 
         def kill_one(done, total, best):
             if not killed and done >= 1:
-                pids = client.run(os.getpid)
-                victim = next(iter(pids))
-                killed.append(victim)
-                os.kill(pids[victim], signal.SIGKILL)
+                nanny = next(iter(cluster.workers.values()))
+                killed.append(nanny.process.pid)
+                os.kill(nanny.process.pid, signal.SIGKILL)  # the nanny starts a new worker
 
         ds = run_study(desc, spec, tmp_path / "k.nc", scheduler=cluster.scheduler_address,
                        progress=kill_one)
