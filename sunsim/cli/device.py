@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import sys
 import time
 from pathlib import Path
 from typing import Annotated
@@ -125,6 +126,9 @@ def serve(
         where = server.url
     print(f"sunsim device: {desc.name} on {where} (one client at a time; Ctrl-C stops)",
           flush=True)
+    # The frame thread computes the next frame during each exposure; a short GIL switch
+    # interval lets the serving thread answer a command while it runs.
+    sys.setswitchinterval(2e-4)
     thread = server.start()
     deadline = None if duration is None else time.monotonic() + duration
     try:

@@ -18,6 +18,7 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -339,7 +340,9 @@ class ExposureRecord:
 class VirtualSensor:
     """The sensor behind the protocol: the free-running exposure train, the temperature.
 
-    Times are seconds on the caller's clock; scenario time is ``now - t0_s``.
+    Times are seconds on the caller's clock; scenario time is ``now - t0_s``. While one exposure
+    runs, the frame it will produce is already being computed on a background thread (the
+    scenario is known in advance), so a command never waits for the optics and electronics.
     """
 
     def __init__(self, source: FrameSource, temperature_c: Callable[[float], float], *,
@@ -354,6 +357,8 @@ class VirtualSensor:
         self._train_start = t0_s - exposure_ms(exp) / 1000.0
         self._previous: ExposureRecord | None = None
         self._cached: tuple[CapturedFrame, ExposureRecord] | None = None
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="sunsim-frames")
+        self._ahead: dict[ExposureRecord, Future] = {}
 
     def _last_exposure(self, now_s: float) -> ExposureRecord:
         period = exposure_ms(self.exp) / 1000.0
@@ -376,13 +381,30 @@ class VirtualSensor:
         self.exp = exp
         self._train_start = now_s
 
+    def _capture(self, record: ExposureRecord) -> Future:
+        """The frame of exposure ``record``, computed (once) on the frame thread."""
+        fut = self._ahead.get(record)
+        if fut is None:
+            t_ms = exposure_ms(record.exp)
+            mid = record.end_s - t_ms / 2000.0 - self.t0_s
+            fut = self._pool.submit(self.source.capture, mid, t_ms)
+            self._ahead[record] = fut
+        return fut
+
     def frame(self, now_s: float) -> tuple[CapturedFrame, ExposureRecord]:
         """The last completed frame and when it ended, at which EXP."""
         last = self._last_exposure(now_s)
         if self._cached is None or self._cached[1] != last:
-            t_ms = exposure_ms(last.exp)
-            mid = last.end_s - t_ms / 2000.0 - self.t0_s
-            self._cached = (self.source.capture(mid, t_ms), last)
+            fut = self._capture(last)
+            if fut.exception() is not None:
+                del self._ahead[last]  # a failed capture is tried again next time
+            self._cached = (fut.result(), last)
+            # start on the exposure now running, and forget the ones that are past
+            period = exposure_ms(self.exp) / 1000.0
+            upcoming = ExposureRecord(last.end_s + period, self.exp)
+            self._ahead = {r: f for r, f in self._ahead.items() if r.end_s > last.end_s}
+            if self.exp == last.exp:
+                self._capture(upcoming)
         return self._cached
 
     def temperature_at(self, now_s: float) -> float:
