@@ -2,8 +2,9 @@
 
     python benchmarks/bench_study.py [--points 6] [--rays 20000]
 
-Prints design points per minute for each worker count and their ratio (target >= 1.7x on 2
-workers). Each run starts from an empty output, so no point is skipped.
+Prints design points per minute for 1 worker (2 Dr.Jit threads: workers × threads = cores, the
+study's default), 1 worker with 1 thread, and 2 workers with 1 thread each, and the 2-worker
+speed-ups over both (target >= 1.7x on 2 workers). Each run starts from an empty output.
 """
 
 from __future__ import annotations
@@ -32,18 +33,19 @@ def main() -> None:
                      {"rays": args.rays, "grid": 5, "step_deg": 5.0, "repeats": 2,
                       "albedo_rays": 0, "algorithms": ["max-pixel", "threshold-centroid"]})
     rates = {}
-    for workers in (1, 2):
+    for workers, threads in ((1, 2), (1, 1), (2, 1)):
         with tempfile.TemporaryDirectory() as tmp:
             start = time.perf_counter()
-            run_study(desc, spec, Path(tmp) / "study.nc", workers=workers)
+            run_study(desc, spec, Path(tmp) / "study.nc", workers=workers, threads=threads)
             wall = time.perf_counter() - start
-        rates[workers] = args.points / wall * 60.0
-        print(f"workers={workers}: {args.points} points in {wall:.1f} s "
-              f"= {rates[workers]:.2f} points/min", flush=True)
-    ratio = rates[2] / rates[1]
-    verdict = "MET" if ratio >= 1.7 else "NOT MET"
-    print(f"speed-up on 2 workers: {ratio:.2f}x (target >= 1.7x: {verdict}); "
-          f"cores: {os.cpu_count()}")
+        rates[workers, threads] = args.points / wall * 60.0
+        print(f"workers={workers} x threads={threads}: {args.points} points in {wall:.1f} s "
+              f"= {rates[workers, threads]:.2f} points/min", flush=True)
+    for base in ((1, 2), (1, 1)):
+        ratio = rates[2, 1] / rates[base]
+        verdict = "MET" if ratio >= 1.7 else "NOT MET"
+        print(f"2 workers x 1 thread over {base[0]} worker x {base[1]} threads: {ratio:.2f}x "
+              f"(target >= 1.7x: {verdict}); cores: {os.cpu_count()}")
 
 
 if __name__ == "__main__":

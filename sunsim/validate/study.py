@@ -171,12 +171,14 @@ def _dim(path: str) -> str:
 
 def run_study(desc: SensorDescription, spec: StudySpec, output: str | Path, *,
               scheduler: str | None = None, workers: int | None = None,
+              threads: int | None = None,
               progress: Callable[[int, int, dict | None], None] | None = None,
               evaluate: Callable[..., xr.Dataset] = evaluate_point) -> xr.Dataset:
     """Run every design point not already on disk and return the assembled dataset.
 
     ``scheduler`` is a Dask scheduler address; without it an embedded LocalCluster with
-    ``workers`` processes (default: the machine's cores) and cores/workers Dr.Jit threads each.
+    ``workers`` processes (default: the machine's cores) and ``threads`` Dr.Jit threads each
+    (default cores/workers, so that workers × threads = cores).
     """
     from dask.distributed import Client, LocalCluster, as_completed
 
@@ -195,10 +197,9 @@ def run_study(desc: SensorDescription, spec: StudySpec, output: str | Path, *,
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                dashboard_address=None)
         client = Client(cluster)
-        threads = max(1, cores // workers)
+        threads = threads or max(1, cores // workers)
     else:
         client = Client(scheduler)
-        threads = None
     best: dict | None = None
     try:
         futures = {client.submit(evaluate, scene_toml, p, spec.options, threads, retries=3,
