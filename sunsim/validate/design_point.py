@@ -24,9 +24,11 @@ from sunsim.validate.accuracy import (
 from sunsim.validate.design import axis_summaries
 
 #: Earth used for the albedo-induced error when the scene has none: 500 km, a = 0.3, the nadir
-#: 60° from the boresight in the XZ plane (the Earth's limb then sits inside a ±45° FOV).
+#: 100° from the boresight in the XZ plane. Its limb (68° radius) then sits 32° off the
+#: boresight, inside a ±45° FOV, and with the Sun near the boresight the sub-satellite point
+#: is sunlit (a nadir within 90° of the Sun would show the sensor only the night side).
 DEFAULT_EARTH = {"altitude_km": 500.0, "albedo": 0.3,
-                 "nadir": [math.sin(math.radians(60.0)), 0.0, math.cos(math.radians(60.0))]}
+                 "nadir": [math.sin(math.radians(100.0)), 0.0, math.cos(math.radians(100.0))]}
 ACCURACY_KEYS = ("rays", "step_deg", "fov_deg", "repeats", "grid", "random_cases", "algorithms",
                  "threshold_deg")
 
