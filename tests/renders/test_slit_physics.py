@@ -136,3 +136,25 @@ def test_oblique_filter_transmission_resolves_polarisation(renderer_cache):
                                     * flt.internal_transmittance(theta))
     assert abs(total - polarised) < Z_LIMIT * sigma, (total, polarised, sigma)
     assert abs(total - polarised) < abs(total - unpolarised)
+
+
+def test_a_mask_on_its_substrate_bends_the_band_law(renderer_cache):
+    """With the mask on the top face of a 1.5 mm glass substrate the rays cross the glass at
+    θ_t, so the band sits at −[(h − T)·tan θ + T·tan θ_t], not at −h·tan θ."""
+    alpha = 30.0
+    desc = ideal_dss(**{"filter.placement": "substrate-top", "filter.thickness": 1.5,
+                        "filter.optical_density": 0.3, "mask.thickness": 0.001})
+    frame = renderer_cache(desc).render([sun_vector(alpha, 0.0)], rays=RAYS, seed=19)
+    power, err = _alpha_direct(frame)
+    x = np.arange(power.size)
+    total = power.sum()
+    centroid = (x * power).sum() / total
+    sigma_c = math.sqrt((((x - centroid) / total) ** 2 * err**2).sum())
+    theta = math.radians(alpha)
+    theta_t = math.asin(math.sin(theta) / desc.filter.refractive_index)
+    h, t_glass = desc.mask.height, desc.filter.thickness
+    shift_mm = (h - t_glass) * math.tan(theta) + t_glass * math.tan(theta_t)
+    expected = 511.5 - shift_mm / 0.0078
+    assert abs(centroid - expected) < Z_LIMIT * sigma_c + 0.05, (centroid, expected)
+    straight = 511.5 - h * math.tan(theta) / 0.0078
+    assert abs(straight - expected) > 20  # the refraction shift is large and resolved
