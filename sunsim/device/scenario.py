@@ -40,7 +40,7 @@ from pydantic import Discriminator, Field, Tag, ValidationError, model_validator
 from sunsim.errors import SunsimInputError
 from sunsim.scenes.base import StrictModel, Vec3
 from sunsim.scenes.loading import format_path
-from sunsim.scenes.model import Earth, SensorDescription
+from sunsim.scenes.model import Earth, SensorDescription, projected_sun_vector
 
 # Placeholder telemetry coefficients (every unit ships with its own): t = -s·(raw - 600) - toff.
 # s = 0.25 °C per unit spans -16 000 °C .. +150 °C in 16 bits, so -40..+85 °C never clips.
@@ -68,11 +68,10 @@ class Direction(StrictModel):
 
     def unit(self) -> np.ndarray:
         """Unit vector towards the Sun in the sensor frame."""
-        if self.vector is not None:
-            v = np.asarray(self.vector, dtype=float)
-        else:
-            a, b = math.radians(self.alpha_deg or 0.0), math.radians(self.beta_deg or 0.0)
-            v = np.array([math.tan(a), math.tan(b), 1.0])
+        if self.vector is None:
+            return projected_sun_vector(math.radians(self.alpha_deg or 0.0),
+                                        math.radians(self.beta_deg or 0.0))
+        v = np.asarray(self.vector, dtype=float)
         return v / np.linalg.norm(v)
 
 

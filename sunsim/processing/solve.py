@@ -14,6 +14,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from sunsim.errors import SunsimInputError
 from sunsim.processing.calibration import ArrayCalibration
+from sunsim.scenes.model import projected_sun_vector
 
 FloatArray = NDArray[np.float64]
 
@@ -52,9 +53,7 @@ class AngleSolution:
 
 def sun_vector_from_angles(alpha_rad: ArrayLike, beta_rad: ArrayLike) -> FloatArray:
     """Unit vectors ``∝ (tan α, tan β, 1)``, shape ``(..., 3)``; angles in radians."""
-    a, b = np.broadcast_arrays(np.asarray(alpha_rad, float), np.asarray(beta_rad, float))
-    s = np.stack([np.tan(a), np.tan(b), np.ones_like(a)], axis=-1)
-    return s / np.linalg.norm(s, axis=-1, keepdims=True)
+    return projected_sun_vector(alpha_rad, beta_rad)
 
 
 def projected_angles(sun_vector: ArrayLike) -> tuple[FloatArray, FloatArray]:

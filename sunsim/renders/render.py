@@ -8,13 +8,13 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from sunsim.renders.frame import Frame, frame_from_tally
-from sunsim.scenes.model import SensorDescription
+from sunsim.scenes.model import SensorDescription, projected_sun_vector
 
 
 def sun_vector(alpha_deg: float, beta_deg: float) -> tuple[float, float, float]:
     """Unit sun vector from projected angles: S ∝ (tan α, tan β, 1)."""
-    v = np.array([math.tan(math.radians(alpha_deg)), math.tan(math.radians(beta_deg)), 1.0])
-    return tuple(float(c) for c in v / np.linalg.norm(v))
+    v = projected_sun_vector(math.radians(alpha_deg), math.radians(beta_deg))
+    return tuple(float(c) for c in v)
 
 
 class Renderer:

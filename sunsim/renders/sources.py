@@ -158,12 +158,8 @@ def _aim_rect(region: LaunchRegion, j: int, corners: np.ndarray, z_mask: float, 
 def aim_targets(desc: SensorDescription, corners: list[np.ndarray]) -> list[tuple[int, np.ndarray]]:
     """(opening index, detector world corners) pairs to aim at: each detector with the opening
     nearest above its centre (the others are still reached by the uniform strategy)."""
-    out = []
-    for det, c in zip(desc.detector, corners, strict=True):
-        dist = [np.hypot(*(np.asarray(op.center) - np.asarray(det.center[:2])))
-                for op in desc.mask.openings]
-        out.append((int(np.argmin(dist)), c))
-    return out
+    return [(desc.opening_over(det), c)
+            for det, c in zip(desc.detector, corners, strict=True)]
 
 
 def launch_origin(region: LaunchRegion, targets: list[tuple[int, np.ndarray]], z_mask: float,

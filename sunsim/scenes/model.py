@@ -21,6 +21,14 @@ from sunsim.scenes.materials import LIBRARY, Material
 EARTH_RADIUS_KM = 6371.0
 
 
+def projected_sun_vector(alpha_rad, beta_rad) -> np.ndarray:
+    """Unit sun vectors ``∝ (tan α, tan β, 1)``, shape ``(..., 3)``, from projected angles in
+    radians (SPEC §3: tan α = s_x/s_z, tan β = s_y/s_z)."""
+    a, b = np.broadcast_arrays(np.asarray(alpha_rad, float), np.asarray(beta_rad, float))
+    s = np.stack([np.tan(a), np.tan(b), np.ones_like(a)], axis=-1)
+    return s / np.linalg.norm(s, axis=-1, keepdims=True)
+
+
 class Sun(StrictModel):
     """The Sun as seen from the sensor.
 
@@ -53,11 +61,10 @@ class Sun(StrictModel):
 
     def vector(self) -> np.ndarray:
         """Unit vector from the sensor towards the Sun, in the sensor frame."""
-        if self.direction is not None:
-            v = np.asarray(self.direction, dtype=float)
-        else:
-            a, b = math.radians(self.alpha_deg or 0.0), math.radians(self.beta_deg or 0.0)
-            v = np.array([math.tan(a), math.tan(b), 1.0])
+        if self.direction is None:
+            return projected_sun_vector(math.radians(self.alpha_deg or 0.0),
+                                        math.radians(self.beta_deg or 0.0))
+        v = np.asarray(self.direction, dtype=float)
         return v / np.linalg.norm(v)
 
 
@@ -313,6 +320,13 @@ class SensorDescription(StrictModel):
     def sun_below_horizon(self) -> bool:
         """True when the Sun is behind the mask plane: a valid, dark scene."""
         return bool(self.sun.vector()[2] <= 0.0)
+
+    def opening_over(self, det: Detector) -> int:
+        """Index of the opening nearest above a detector's centre (the one whose light it
+        measures)."""
+        centre = np.asarray(det.center[:2])
+        dist = [np.hypot(*(np.asarray(op.center) - centre)) for op in self.mask.openings]
+        return int(np.argmin(dist))
 
     def material(self, name: str) -> Material:
         return self.materials.get(name) or LIBRARY[name]

@@ -11,7 +11,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from sunsim.scenes.model import Detector, SensorDescription
+from sunsim.scenes.model import SensorDescription
 
 FRESNEL_WAVELENGTH_MM = 700e-6
 
@@ -35,12 +35,6 @@ class AxisSummary:
     filter_od_edge: float | None
 
 
-def _nearest_opening(desc: SensorDescription, det: Detector) -> int:
-    centre = np.asarray(det.center[:2])
-    dist = [np.hypot(*(np.asarray(op.center) - centre)) for op in desc.mask.openings]
-    return int(np.argmin(dist))
-
-
 def _filter_od(desc: SensorDescription, theta_deg: float) -> float | None:
     """Internal OD along the refracted path at incidence ``theta_deg``: OD0 / cos θ_t."""
     flt = desc.filter
@@ -60,7 +54,7 @@ def axis_summaries(desc: SensorDescription) -> list[AxisSummary]:
     out = []
     for det in desc.detector:
         axes = {"alpha": ["x"], "beta": ["x"], "both": ["x", "y"], "none": []}[det.measures]
-        k = _nearest_opening(desc, det)
+        k = desc.opening_over(det)
         op = desc.mask.openings[k]
         rot = det.to_world()[:3, :3]
         rel = np.asarray(op.center) - np.asarray(det.center[:2])
