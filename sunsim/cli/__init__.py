@@ -32,12 +32,25 @@ HARD_EXIT_AFTER_INTERRUPT = True
 
 def _register() -> None:
     # Command modules import heavy libraries lazily inside their commands, so --help stays fast.
-    from sunsim.cli import accuracy, device, mission, render, scene, study, tolerance, validate
+    from sunsim.cli import (
+        accuracy,
+        device,
+        frames,
+        mission,
+        render,
+        scene,
+        study,
+        tolerance,
+        validate,
+    )
+    from sunsim.cli.console import plain_metavars, reflow_help
 
+    plain_metavars()  # --help shows TEXT, INTEGER, ... rather than <str>, <int>, <bool>
     if getattr(app, "_sunsim_registered", False):
         return
-    for module in (scene, render, accuracy, study, tolerance, validate, device, mission):
+    for module in (scene, render, accuracy, study, tolerance, validate, device, mission, frames):
         module.register(app)
+    reflow_help(app)
     app._sunsim_registered = True  # type: ignore[attr-defined]
 
 

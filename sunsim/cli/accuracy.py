@@ -21,7 +21,11 @@ DEMO_SCENE = "suparco-dss"
 #: Renderer throughput per CPU core (rays/s): 1.86 M rays/s on 2 cores, benchmarks/RESULTS.md.
 RAYS_PER_CORE_S = 0.93e6
 #: Start-up, kernel compiles and per-batch overhead (s): a rough allowance for --dry-run.
-OVERHEAD_S = 10.0
+OVERHEAD_S = 20.0
+#: Per accuracy run of a study or tolerance run (scene build, kernel compiles, a fresh Dask
+#: worker's imports; ~25 s per point measured on 2 shared cores) and the cluster's start (s).
+RUN_OVERHEAD_S = 20.0
+DASK_START_S = 5.0
 
 
 def plan(desc: object, cfg: object) -> dict[str, int]:
@@ -56,10 +60,35 @@ def plan(desc: object, cfg: object) -> dict[str, int]:
             "rays": int(renders) * cfg.rays}
 
 
-def estimate_line(renders: int, rays: int) -> str:
-    """'N renders, M sun rays, about T on this machine' for a --dry-run."""
+def options_plan(desc: object, options: dict) -> dict[str, int]:
+    """:func:`plan` of one design point or as-built unit run with study ``options``
+    (:class:`~sunsim.experiments.study_spec.StudyOptions` as a dict): the accuracy run, and for
+    a study's slit sensors the boresight frame (signal, stray) and the albedo frames."""
+    from sunsim.experiments.design_point import ACCURACY_KEYS, ALBEDO_DIRECTIONS
+    from sunsim.sensors.scoring import AccuracyConfig
+
+    if options.get("mode") == "design":
+        return {"directions": 0, "renders": 0, "rays": 0}
+    fields = {k: options[k] for k in ACCURACY_KEYS if options.get(k) is not None}
+    if "algorithms" in fields:
+        fields["algorithms"] = tuple(fields["algorithms"])
+    cfg = AccuracyConfig(**fields, seed=int(options.get("seed", 0)))
+    out = plan(desc, cfg)
+    if options.get("study_extras", True) and desc.kind == "dss":
+        albedo = ALBEDO_DIRECTIONS if int(options.get("albedo_rays", 0)) > 0 else 0
+        out["renders"] += 1 + albedo
+        out["rays"] += cfg.rays * (1 + albedo) + albedo * int(options["albedo_rays"])
+    return out
+
+
+def estimate_line(renders: int, rays: int, runs: int = 0, workers: int | None = None) -> str:
+    """'N renders, M sun rays, about T on this machine' for a --dry-run; ``runs`` accuracy runs
+    on ``workers`` Dask processes (a study's points, a tolerance run's units) each add
+    :data:`RUN_OVERHEAD_S`."""
     cores = os.cpu_count() or 1
-    seconds = rays / (RAYS_PER_CORE_S * cores) + OVERHEAD_S
+    parallel = max(1, min(workers or cores, runs or 1))
+    seconds = (rays / (RAYS_PER_CORE_S * cores) + OVERHEAD_S
+               + (DASK_START_S + RUN_OVERHEAD_S * runs / parallel if runs else 0.0))
     when = f"{seconds:.0f} s" if seconds < 120 else f"{seconds / 60:.1f} min"
     return (f"{renders:,} renders, {rays:,} sun rays in all; about {when} on {cores} CPU "
             f"core(s) at ~{RAYS_PER_CORE_S * cores / 1e6:.1f} M rays/s (a GPU is faster; the "
@@ -104,6 +133,7 @@ def run_and_report(scene: str, *, rays: int, step: float, fov: float | None, rep
                          optics=optics)
     console = wide_console()
     desc = load(scene)
+    check_algorithms(desc.kind, cfg.algorithms)  # before any progress bar starts
     folder = output or Path("renders/accuracy") / safe_name(desc.name)
     if dry_run:
         p = plan(desc, cfg)
@@ -140,6 +170,28 @@ def run_and_report(scene: str, *, rays: int, step: float, fov: float | None, rep
     console.print(settings_line(ds), highlight=False)
     console.print(f"wrote {', '.join(str(p) for p in [*written, summary])}", highlight=False)
     console.print(f"finished in {time.perf_counter() - start:.1f} s")
+
+
+def check_algorithms(kind: str, names: tuple[str, ...] | None) -> None:
+    """Every ``--algorithm`` must name one of the kind's algorithms or a loadable plug-in."""
+    if not names:
+        return
+    try:
+        if kind == "qpd":
+            from sunsim.sensors.qpd.accuracy import select_methods
+
+            select_methods(names)
+        elif kind == "aps":
+            from sunsim.sensors.aps.accuracy import select_algorithms
+
+            select_algorithms(names)
+        else:
+            from sunsim.sensors.plugins import load_plugin
+
+            for name in names:
+                load_plugin(name)
+    except SunsimInputError as exc:
+        raise SunsimInputError(exc.reason, field="--algorithm") from None
 
 
 def _check_rays(rays: int) -> None:

@@ -36,9 +36,9 @@ def render_command(
     earth_nadir: Annotated[str | None, typer.Option(
         help="Add Earth albedo: nadir vector X,Y,Z towards the Earth's centre.")] = None,
     albedo: Annotated[float | None, typer.Option(
-        help="Earth albedo (0-1) [default: the scene's, else 0.3].")] = None,
+        help="Earth albedo (0-1) \\[default: the scene's, else 0.3].")] = None,
     altitude_km: Annotated[float | None, typer.Option(
-        help="Orbit altitude (km) [default: the scene's, else 500].")] = None,
+        help="Orbit altitude (km) \\[default: the scene's, else 500].")] = None,
     rays: Annotated[int, typer.Option(help="Sun rays launched.", min=1, max=2**32 - 1)]
     = 1_000_000,
     albedo_rays: Annotated[int, typer.Option(help="Earth rays launched.", min=0,
@@ -48,7 +48,8 @@ def render_command(
     output: Annotated[Path | None, typer.Option("-o", "--output",
                                                 help="EXR path (PNG written beside it).")] = None,
     map_um: Annotated[float | None, typer.Option(
-        help="Also render an irradiance map of the detector plane in bins of this size (µm), "
+        help="Also render a fine map of the absorbed irradiance on the detector plane in "
+             "bins of this size (µm), "
              "written as NAME.map.exr and NAME.map.png.", min=0.1)] = None,
     optics: Annotated[str, typer.Option(
         help="Direct sunlight: auto (wave optics where the Fresnel number calls for it), wave, "
@@ -56,7 +57,7 @@ def render_command(
     wavelength: Annotated[float | None, typer.Option(
         help="Render one wavelength (nm) instead of the solar band: a laser bench.")] = None,
 ) -> None:
-    """Render irradiance onto the pixel grids; write an EXR and a PNG preview."""
+    """Render the power each pixel absorbs (W, per component); write an EXR and a PNG."""
     from rich.progress import BarColumn, Progress, TimeRemainingColumn
 
     from sunsim.cli import render_checks as checks

@@ -24,27 +24,30 @@ def study_command(
         help="TOML study file (\\[vary] and \\[options] tables).")]
     = None,
     rays: Annotated[int | None, typer.Option(
-        help="Sun rays per direction [default: 20000].", min=1)] = None,
-    grid: Annotated[int | None, typer.Option(help="Test grid size per axis [default: 7].",
+        help="Sun rays per direction \\[default: 20000].", min=1)] = None,
+    grid: Annotated[int | None, typer.Option(help="Test grid size per axis \\[default: 7].",
                                              min=2)] = None,
     step: Annotated[float | None, typer.Option(
-        help="Calibration sweep step (deg) [default: 3].")] = None,
-    repeats: Annotated[int | None, typer.Option(help="Noise repeats per frame [default: 2].",
+        help="Calibration sweep step (deg) \\[default: 3].")] = None,
+    repeats: Annotated[int | None, typer.Option(help="Noise repeats per frame \\[default: 2].",
                                                 min=1)] = None,
     albedo_rays: Annotated[int | None, typer.Option(
         help="Earth rays per direction for the albedo-induced error (0 skips it) "
-             "[default: 20000].", min=0)] = None,
+             "\\[default: 20000].", min=0)] = None,
     seed: Annotated[int | None, typer.Option(
         metavar="N", help="Master random seed \\[default: 0].", min=0)] = None,
     mode: Annotated[str | None, typer.Option(
         help="'accuracy' (render and score every point) or 'design' (closed-form figures "
-             "only) [default: accuracy].")] = None,
+             "only) \\[default: accuracy].")] = None,
     scheduler: Annotated[str | None, typer.Option(
         help="Dask scheduler address (tcp://HOST:PORT); default: an embedded LocalCluster.")]
     = None,
     workers: Annotated[int | None, typer.Option(help="LocalCluster workers.", min=1)] = None,
     output: Annotated[Path, typer.Option("-o", "--output", help="Study netCDF file.")]
     = Path("renders/study.nc"),
+    dry_run: Annotated[bool, typer.Option(
+        "--dry-run", help="Print the design points, renders, total rays and estimated time; "
+                          "run nothing.")] = False,
 ) -> None:
     """Run the accuracy workflow at every design point; resumable; writes netCDF and plots.
 
@@ -97,11 +100,14 @@ def study_command(
         where = flag if name in from_flags and flag else f"options.{exc.field}"
         raise SunsimInputError(exc.reason, field=where) from None
     spec = StudySpec(grid_spec, options)
+    desc = load(scene)
+    console = wide_console()
+    if dry_run:
+        print_plan(console, desc, spec, output, workers)
+        return
     check_writable(output, "--output")
     check_writable(output.with_suffix(".points"), "--output", folder=True)
     check_writable(output.with_suffix(".plots"), "--output", folder=True)
-    desc = load(scene)
-    console = wide_console()
     # The bar starts with the first point, so that a bad input prints its one line alone.
     bar = Progress(TextColumn("design points"), BarColumn(), "{task.completed}/{task.total}",
                    TimeRemainingColumn(), TextColumn("{task.description}"), console=console)
@@ -125,6 +131,34 @@ def study_command(
                             title=f"{desc.name}: trade study")
     console.print(f"wrote {output} ({ds.attrs.get('points_done')} points), "
                   f"{len(plots)} plots in {output.with_suffix('.plots')} and {summary}")
+
+
+#: Design points whose renders a --dry-run counts one by one; beyond, it scales their mean.
+PLAN_SAMPLE = 400
+
+
+def print_plan(console: object, desc: object, spec: object, output: Path,
+               workers: int | None = None) -> None:
+    """What the study would run: points, renders, total rays and an estimated time."""
+    from sunsim.cli.accuracy import estimate_line, options_plan
+    from sunsim.description.loading import apply_updates
+    from sunsim.experiments.study import plan
+
+    options, planned = plan(desc, spec)  # every point validated, as a real run does first
+    settings = options.model_dump(mode="json")
+    sample = planned[:PLAN_SAMPLE]
+    counts = [options_plan(apply_updates(desc, p.values), settings) for p in sample]
+    scale = len(planned) / max(len(sample), 1)
+    renders = round(sum(c["renders"] for c in counts) * scale)
+    rays = round(sum(c["rays"] for c in counts) * scale)
+    line = f"{desc.name}: {len(planned):,} design points ({options.mode} mode); "
+    if options.mode == "design":
+        console.print(line + "closed-form figures only, no renders; a few seconds")
+    else:
+        console.print(line + estimate_line(renders, rays, len(planned), workers))
+    console.print(f"would write {output}, {output.with_suffix('.points')}/, "
+                  f"{output.with_suffix('.plots')}/ and {output.with_suffix('.md')}",
+                  highlight=False)
 
 
 def register(app: typer.Typer) -> None:

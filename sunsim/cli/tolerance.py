@@ -11,7 +11,7 @@ from sunsim.errors import SunsimInputError
 
 
 def tolerance_command(
-    scene: Annotated[str, typer.Argument(help="Preset or scene TOML with a [tolerances] table.")],
+    scene: Annotated[str, typer.Argument(help="Preset or scene TOML with a \\[tolerances] table.")],
     n: Annotated[int, typer.Option("-n", "--units", help="As-built units to draw.", min=1)] = 50,
     requirement: Annotated[float, typer.Option(
         help="Requirement on the 3σ (deg) for the yield.")] = 0.5,
@@ -32,15 +32,22 @@ def tolerance_command(
     = None,
     workers: Annotated[int | None, typer.Option(help="LocalCluster workers.", min=1)] = None,
     output: Annotated[Path | None, typer.Option(
-        "-o", "--output", help="Tolerance netCDF file [default: renders/tolerance/<scene>.nc].")]
+        "-o", "--output", help="Tolerance netCDF file \\[default: renders/tolerance/<scene>.nc].")]
     = None,
+    dry_run: Annotated[bool, typer.Option(
+        "--dry-run", help="Print the units, renders, total rays and estimated time; run "
+                          "nothing.")] = False,
 ) -> None:
-    """Draw N as-built sensors from the scene's tolerances, calibrate and test each; write the
-    per-unit 3σ with the drawn values, the distribution, the yield and a sensitivity ranking.
-    A rerun reuses the units already on disk (same scene, tolerances, settings and seed)."""
+    """Monte Carlo of N as-built units: calibrate and test each; 3σ distribution and yield.
+
+    Draws N sensors from the scene's tolerances, calibrates and tests each, and writes the
+    per-unit 3σ with the drawn values, the distribution, the yield against the requirement
+    and a sensitivity ranking. A rerun reuses the units already on disk (same scene,
+    tolerances, settings and seed)."""
     import numpy as np
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
+    from sunsim.atomic import check_writable
     from sunsim.cli.console import wide_console
     from sunsim.description.loading import load
     from sunsim.experiments.study import StudyOptions
@@ -57,10 +64,15 @@ def tolerance_command(
     if desc.tolerances is None:
         raise SunsimInputError("the scene has no [tolerances] table", field="SCENE")
     output = output or Path("renders/tolerance") / f"{desc.name}.nc"
-    output.parent.mkdir(parents=True, exist_ok=True)
     options = StudyOptions(rays=rays, grid=grid, step_deg=step, repeats=repeats, seed=seed,
                            albedo_rays=0)
     console = wide_console()
+    if dry_run:
+        print_plan(console, desc, n, options, output, workers)
+        return
+    check_writable(output, "--output")
+    check_writable(output.with_suffix(".points"), "--output", folder=True)
+    output.parent.mkdir(parents=True, exist_ok=True)
     bar = Progress(TextColumn("as-built units"), BarColumn(), "{task.completed}/{task.total}",
                    TimeRemainingColumn(), console=console)
     task = bar.add_task("", total=n)
@@ -88,6 +100,22 @@ def tolerance_command(
                             title=f"{desc.name}: tolerance Monte Carlo ({done.size} units)")
     console.print(f"wrote {output}, {len(plots)} plots in {output.with_suffix('.plots')} and "
                   f"{summary}")
+
+
+def print_plan(console: object, desc: object, n: int, options: object, output: Path,
+               workers: int | None) -> None:
+    """What the run would do: units, renders, total rays and an estimated time."""
+    from sunsim.cli.accuracy import estimate_line, options_plan
+    from sunsim.experiments.as_built import draw_unit
+
+    settings = {**options.model_dump(mode="json"), "study_extras": False}
+    # The draws change the FOV a little, not the sweep: unit 0 stands for every unit.
+    each = options_plan(draw_unit(desc, 0, options.seed).desc, settings)
+    console.print(f"{desc.name}: {n} as-built units; "
+                  + estimate_line(each["renders"] * n, each["rays"] * n, n, workers))
+    console.print(f"would write {output}, {output.with_suffix('.points')}/, "
+                  f"{output.with_suffix('.plots')}/ and {output.with_suffix('.md')}",
+                  highlight=False)
 
 
 def register(app: typer.Typer) -> None:

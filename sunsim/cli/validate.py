@@ -14,14 +14,17 @@ def validate_command(
     quick: Annotated[bool, typer.Option(
         "--quick", help="Small ray budgets: every section in about a minute.")] = False,
     output: Annotated[Path, typer.Option(
-        "-o", "--output", help="Report folder (its earlier report files are replaced).")]
+        "-o", "--output", metavar="DIR",
+        help="Report folder (its earlier report files are replaced).")]
     = Path("renders/validation"),
 ) -> None:
     """Write report.md, report.json and the figures; exit 1 if a closed-form check disagrees."""
 
+    from sunsim.atomic import check_writable
     from sunsim.cli.console import staged_progress, wide_console
     from sunsim.validation.report import write_report
 
+    check_writable(output, "--output", folder=True)  # one line now, not a traceback later
     console = wide_console()
     start = time.perf_counter()
     with staged_progress(console) as progress:

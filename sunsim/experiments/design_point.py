@@ -25,6 +25,9 @@ from sunsim.sensors.scoring import AccuracyConfig
 #: is sunlit (a nadir within 90° of the Sun would show the sensor only the night side).
 DEFAULT_EARTH = {"altitude_km": 500.0, "albedo": 0.3,
                  "nadir": [math.sin(math.radians(100.0)), 0.0, math.cos(math.radians(100.0))]}
+#: Sun directions of the albedo-induced error: a 5 × 5 grid over ±80 % of the FOV.
+ALBEDO_GRID = 5
+ALBEDO_DIRECTIONS = ALBEDO_GRID**2
 ACCURACY_KEYS = ("rays", "step_deg", "fov_deg", "repeats", "grid", "random_cases", "algorithms",
                  "threshold_deg")
 
@@ -109,7 +112,7 @@ def _albedo_error(desc: SensorDescription, acc: xr.Dataset, cfg: AccuracyConfig,
     from sunsim.transport.render import Renderer
 
     lit = desc if desc.earth is not None else desc.with_updates({"earth": earth or DEFAULT_EARTH})
-    grid = np.linspace(-0.8, 0.8, 5) * float(acc.attrs["fov_deg"])
+    grid = np.linspace(-0.8, 0.8, ALBEDO_GRID) * float(acc.attrs["fov_deg"])
     ta, tb = (g.ravel() for g in np.meshgrid(grid, grid))
     suns = sun_vector_deg(ta, tb)
     frame = Renderer(lit).render([tuple(s) for s in suns], rays=cfg.rays,

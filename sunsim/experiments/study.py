@@ -26,6 +26,7 @@ from sunsim.description.loading import apply_updates, dumps, loads
 from sunsim.description.model import SensorDescription
 from sunsim.errors import SunsimInputError
 from sunsim.experiments import study_store as store
+from sunsim.experiments.study_metadata import coordinate_names, describe_study, study_attrs
 from sunsim.experiments.study_spec import (
     MAX_POINTS,
     StudyOptions,
@@ -145,18 +146,18 @@ def _raise_failure(failure: PointFailure, point: dict[str, Any]) -> None:
 
 def _study_attrs(desc: SensorDescription, spec: StudySpec, options: StudyOptions,
                  total: int) -> dict[str, Any]:
+    """The study's global attributes (:func:`~sunsim.experiments.study_metadata.study_attrs`)
+    with its provenance: the settings as JSON, the code versions and the study's key."""
+    from sunsim.experiments.design_point import DEFAULT_EARTH
+
     settings = options.model_dump(mode="json")
-    attrs: dict[str, Any] = {
-        "scene": desc.name, "varied": json.dumps(list(spec.vary)), "points_total": total,
-        "settings": json.dumps(settings, sort_keys=True),
+    return {
+        **study_attrs(desc, list(spec.vary), settings, DEFAULT_EARTH),
+        "points_total": total, "settings": json.dumps(settings, sort_keys=True),
         "versions": json.dumps(store.versions(), sort_keys=True),
         "study_key": store.key_of({"scene": desc.model_dump(mode="json"),
                                    "settings": settings, "versions": store.versions()}),
     }
-    for name, value in settings.items():  # the scalar settings, readable at a glance
-        if isinstance(value, int | float | str) and not isinstance(value, bool):
-            attrs[name] = value
-    return attrs
 
 
 def _reuse_notice(output: Path, attrs: dict[str, Any], reused: int, total: int,
@@ -191,7 +192,8 @@ def run_study(desc: SensorDescription, spec: StudySpec, output: str | Path, *,
     parts_dir = output.with_suffix(".points")
     parts_dir.mkdir(parents=True, exist_ok=True)
     attrs = _study_attrs(desc, spec, options, len(planned))
-    assembler = store.Assembler(spec.vary)
+    fields = coordinate_names(list(spec.vary))
+    assembler = store.Assembler(spec.vary, describe=lambda ds: describe_study(ds, fields))
     with store.locked(parts_dir, output):
         store.remove_stale_temporaries(output, parts_dir)
         todo = []

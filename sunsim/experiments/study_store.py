@@ -21,7 +21,7 @@ import json
 import math
 import os
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from functools import cache
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
@@ -33,6 +33,7 @@ import xarray as xr
 from sunsim.atomic import atomic_write
 from sunsim.description.model import SensorDescription
 from sunsim.errors import SunsimInputError
+from sunsim.experiments.study_metadata import coordinate_name
 
 KEY_ATTR = "sunsim_point_key"
 PROVENANCE_ATTR = "sunsim_provenance"
@@ -142,12 +143,6 @@ def write_netcdf(ds: xr.Dataset, path: Path) -> None:
     atomic_write(path, lambda tmp: ds.to_netcdf(tmp, engine="netcdf4"))
 
 
-def dim_name(path: str) -> str:
-    """A netCDF-safe dimension name for a scene path: ``mask.openings[0].width`` ->
-    ``mask.openings_0.width``."""
-    return path.replace("[", "_").replace("]", "")
-
-
 def _coordinate(values: list[Any]) -> tuple[list[Any], np.ndarray]:
     """The varied values in coordinate order (numbers ascending) and each one's position."""
     numeric = all(isinstance(v, int | float) and not isinstance(v, bool) for v in values)
@@ -161,14 +156,18 @@ def _coordinate(values: list[Any]) -> tuple[list[Any], np.ndarray]:
 class Assembler:
     """The study dataset, filled point by point in O(1) each; :meth:`dataset` is O(points).
 
-    The varied fields become dimensions (their values sorted when numeric); every point's
-    variables gain those dimensions, NaN where a point is not done yet.
+    The varied fields become dimensions named by
+    :func:`~sunsim.experiments.study_metadata.coordinate_name` (their values sorted when
+    numeric); every point's variables gain those dimensions, NaN where a point is not done
+    yet, and keep their attributes. ``describe`` (dataset → dataset) adds the metadata.
     """
 
-    def __init__(self, vary: dict[str, list[Any]]) -> None:
+    def __init__(self, vary: dict[str, list[Any]],
+                 describe: Callable[[xr.Dataset], xr.Dataset] | None = None) -> None:
         self.vary = vary
+        self.describe = describe
         coords = {name: _coordinate(values) for name, values in vary.items()}
-        self.coords = {dim_name(n): c[0] for n, c in coords.items()}
+        self.coords = {coordinate_name(n): c[0] for n, c in coords.items()}
         self._index = {n: c[1] for n, c in coords.items()}
         self._lookup = {n: {json.dumps(v, default=str): i for i, v in enumerate(values)}
                         for n, values in vary.items()}
@@ -196,12 +195,13 @@ class Assembler:
             for idx, ds in self.pieces.items():
                 if name in ds and ds[name].shape == ref.shape:
                     full[idx] = ds[name].values
-            data[name] = (dims + ref.dims, full)
+            data[name] = (dims + ref.dims, full, dict(ref.attrs))
         coords = {**self.coords,
-                  **{c: template.coords[c].values for c in template.coords}}
+                  **{c: (template.coords[c].dims, template.coords[c].values,
+                         dict(template.coords[c].attrs)) for c in template.coords}}
         out = xr.Dataset(data, coords=coords, attrs=attrs)
         out.attrs["points_done"] = len(self.pieces)
-        return out
+        return self.describe(out) if self.describe else out
 
     def due(self) -> bool:
         """Whether to rewrite the study file now (throttled, so that assembly stays linear)."""

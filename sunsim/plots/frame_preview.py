@@ -8,8 +8,9 @@
   under it the whole grid on a log scale (stray and albedo halos show), the zoom window boxed.
 - **Quadrant and other few-element detectors**: the elements drawn to scale in mm (gaps
   included), labelled A–D for a QPD, with their power and the expected spot outline.
-- **Irradiance maps** (``sunsim render --map-um``): the map in mm on the detector's own axes, with
-  the real pixel (or quadrant) boundaries of ``grid`` drawn over it.
+- **Fine maps** (``sunsim render --map-um``: the absorbed irradiance in fine bins): the map in
+  mm on the detector's own axes, with the real pixel (or quadrant) boundaries of ``grid`` drawn
+  over it.
 """
 
 from __future__ import annotations
@@ -139,7 +140,7 @@ def _linear_panels(fig, ax, ax_log, det: DetectorFrame, spec, sun, case: int, me
         ax.axvline(exp_c, color="g", ls="--", lw=1.0,
                    label=f"expected (x = −h·tan) {exp_c:.2f} px")
     ax.set_xlim(max(-0.5, lo - pad), min(total.size - 0.5, hi + pad))
-    ax.set(xlabel="pixel (centre of pixel i at i)", ylabel="irradiance (W/m²)")
+    ax.set(xlabel="pixel (centre of pixel i at i)", ylabel="absorbed irradiance (W/m²)")
     if spec:
         ax.set_title(f"{det.label} array: band, " + centre_error(*spec, sun, measured),
                      fontsize=9)
@@ -157,7 +158,7 @@ def _linear_panels(fig, ax, ax_log, det: DetectorFrame, spec, sun, case: int, me
         top = float(positive.max())
         ax_log.set_ylim(max(float(positive.min()), top * 1e-10) / 2, top * 3)
     ax_log.axvspan(*ax.get_xlim(), color="0.85", zorder=0, label="zoom above")
-    ax_log.set(xlabel="pixel", ylabel="irradiance (W/m², log)",
+    ax_log.set(xlabel="pixel", ylabel="absorbed irradiance (W/m², log)",
                xlim=(-0.5, total.size - 0.5))
     ax_log.set_title("every component, whole array (log scale)", fontsize=9)
     ax_log.legend(fontsize=7, loc="upper right")
@@ -180,7 +181,7 @@ def _image_panels(fig, ax, ax_log, det: DetectorFrame, spec, sun, case: int, mea
     y0, y1 = max(-0.5, cy - half), min(rows - 0.5, cy + half)
     im = ax.imshow(total, origin="lower", cmap="inferno", interpolation="nearest")
     ax.set(xlim=(x0, x1), ylim=(y0, y1), xlabel="col (pixel)", ylabel="row (pixel)")
-    fig.colorbar(im, ax=ax, label="irradiance (W/m²)")
+    fig.colorbar(im, ax=ax, label="absorbed irradiance (W/m²)")
     if np.isfinite(measured[0]):
         ax.plot(*measured, "x", color="c", ms=10, mew=1.5,
                 label=f"measured ({measured[0]:.2f}, {measured[1]:.2f})")
@@ -196,7 +197,7 @@ def _image_panels(fig, ax, ax_log, det: DetectorFrame, spec, sun, case: int, mea
     im2 = ax_log.imshow(np.where(total > 0, total, np.nan), origin="lower", cmap="magma",
                         norm=norm, interpolation="nearest")
     ax_log.add_patch(_rect(x0, y0, x1 - x0, y1 - y0))
-    fig.colorbar(im2, ax=ax_log, label="irradiance (W/m², log)")
+    fig.colorbar(im2, ax=ax_log, label="absorbed irradiance (W/m², log)")
     parts = ", ".join(f"{c} {det.power_w[i, case].sum():.3g} W" for i, c in enumerate(COMPONENTS))
     ax_log.set(xlabel="col (pixel)", ylabel="row (pixel)")
     ax_log.set_title(f"whole grid, log scale (box: zoom); {parts}", fontsize=8)
@@ -210,7 +211,7 @@ def _marginal_panels(fig, ax, ax_log, det: DetectorFrame, spec, sun, case: int) 
     wr, wc = win.shape
     im = ax.imshow(win, origin="lower", cmap="inferno", interpolation="nearest",
                    extent=(c0 - 0.5, c0 + wc - 0.5, r0 - 0.5, r0 + wr - 0.5))
-    fig.colorbar(im, ax=ax, label="irradiance (W/m²)")
+    fig.colorbar(im, ax=ax, label="absorbed irradiance (W/m²)")
     cx, cy = measured_centre(win)
     measured = (cx + c0, cy + r0)
     if np.isfinite(cx):
@@ -296,8 +297,9 @@ def _elements_panel(fig, ax, ax_info, det: DetectorFrame, spec, sun, case: int) 
 
 
 def _map_panel(fig, ax, ax_prof, det: DetectorFrame, grid_desc, k: int, sun, case: int) -> None:
-    """An irradiance map in mm on the detector's axes, the real pixels' active areas drawn over
-    it (QPD elements lettered), and the expected spot or band centre marked."""
+    """A fine map of the absorbed irradiance in mm on the detector's axes, the real pixels'
+    active areas drawn over it (QPD elements lettered), and the expected spot or band centre
+    marked."""
     from matplotlib.collections import PatchCollection
     from matplotlib.patches import Rectangle
 
@@ -311,7 +313,7 @@ def _map_panel(fig, ax, ax_prof, det: DetectorFrame, grid_desc, k: int, sun, cas
     im = ax.imshow(irr, origin="lower", cmap="inferno", interpolation="nearest",
                    extent=(-w / 2, w / 2, -h / 2, h / 2),
                    aspect="equal" if max(w / h, h / w) < 20 else "auto")
-    fig.colorbar(im, ax=ax, label="irradiance (W/m²)")
+    fig.colorbar(im, ax=ax, label="absorbed irradiance (W/m²)")
     lit = np.argwhere(irr > 0.02 * max(float(irr.max()), 1e-300))
     if lit.size:
         (r0, c0), (r1, c1) = lit.min(axis=0), lit.max(axis=0)
@@ -356,7 +358,7 @@ def plot_frame(frame: PowerFrame, path: str | Path | None, case: int = 0,
     """Write a PNG with one column of panels per detector (see the module docstring).
 
     ``markers`` maps a label to a measured band position (px) or spot (col, row); by default the
-    centroid above 5 % of the peak. ``grid``: for an irradiance map, the description whose real
+    centroid above 5 % of the peak. ``grid``: for a fine map, the description whose real
     pixel grid to draw over the map (the map's own bins are in ``frame``). Returns the path,
     or with ``path=None`` the matplotlib Figure (a notebook shows it).
     """

@@ -1,15 +1,21 @@
 """Plots of a trade-study dataset: accuracy per parameter, heat maps for pairs, FOV trade.
 
 An accuracy study (``mode = "accuracy"``) gets the RMS error against each varied field (best
-over the other fields, one line per algorithm), heat maps of the best algorithm's RMS for each
-pair of fields, and the FOV-against-accuracy scatter. A design study (``mode = "design"``:
-closed-form figures only) gets each figure against each field, per axis (the mean over the
-other fields, their range shaded), and heat maps of the α-axis geometric FOV.
+over the other fields, one line per algorithm), the design figures (signal, stray light,
+albedo error, geometric FOV) against each field, heat maps of the best algorithm's RMS for
+each pair of fields, and the FOV-against-accuracy scatter. A design study (``mode =
+"design"``: closed-form figures only) gets each figure against each field, per axis (the mean
+over the other fields, their range shaded), and heat maps of the α-axis geometric FOV.
+
+Every axis names the varied field by its dotted scene path with its units (the coordinate's
+``long_name`` and ``units``, :mod:`sunsim.experiments.study_metadata`); file names keep the
+path (``rms_vs_mask.height.png``).
 """
 
 from __future__ import annotations
 
 import json
+import textwrap
 from itertools import combinations
 from pathlib import Path
 
@@ -17,10 +23,25 @@ import numpy as np
 import xarray as xr
 
 from sunsim.atomic import atomic_figure
+from sunsim.experiments.study_metadata import coordinate_name, field_units
 
 DESIGN_FIGURES = {"geometric_fov_deg": "geometric FOV half-width (deg)",
                   "fresnel_number": "Fresnel number", "vignetting_cutoff_deg":
                   "vignetting cut-off (deg)"}
+#: Figures of an accuracy study drawn against each field: label, linear scale (zeros are real).
+POINT_FIGURES = {"peak_signal_dn": "peak noise-free signal at boresight (DN)",
+                 "stray_fraction": "stray-light fraction at boresight (stray / total)",
+                 "albedo_error_deg": "albedo-induced angle error of the most accurate "
+                                     "algorithm (deg)",
+                 "geometric_fov_deg": "geometric FOV half-width (deg)"}
+TITLE_WIDTH = 58
+MAX_ANNOTATED_CELLS = 64
+
+
+def _outline():
+    from matplotlib import patheffects
+
+    return patheffects.withStroke(linewidth=1.5, foreground="k")
 
 
 def _save(fig, path: Path) -> Path:
@@ -29,6 +50,40 @@ def _save(fig, path: Path) -> Path:
 
 def _numeric(values: np.ndarray) -> bool:
     return np.asarray(values).dtype.kind in "biuf"
+
+
+def _title(ax, text: str) -> None:
+    """A title wrapped to the axes' width, so that it is never clipped."""
+    ax.set_title(textwrap.fill(text, TITLE_WIDTH), fontsize=10)
+
+
+def field_label(ds: xr.Dataset, dim: str) -> str:
+    """'mask.openings[0].width (mm)': the field's dotted path and its units."""
+    var = ds[dim]
+    path = var.attrs.get("long_name") or var.attrs.get("scene_path") or dim
+    units = var.attrs.get("units")
+    if units is None:
+        try:
+            units = field_units(str(path))
+        except Exception:  # a dimension that is no scene path
+            units = ""
+    shown = {"degree": "deg", "1": ""}.get(units, units)
+    return f"{path} ({shown})" if shown else str(path)
+
+
+def varied_dims(ds: xr.Dataset) -> list[tuple[str, str]]:
+    """(dimension, file-name part) of every varied field; older files named the dimensions
+    by the path with brackets dropped (``mask.openings_0.width``)."""
+    out = []
+    for path in json.loads(ds.attrs["varied"]):
+        legacy = path.replace("[", "_").replace("]", "")
+        dim = coordinate_name(path)
+        out.append((dim if dim in ds.dims else legacy, legacy))
+    return out
+
+
+def _legend_outside(ax) -> None:
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
 
 
 def write_study_plots(ds: xr.Dataset, folder: str | Path) -> list[Path]:
@@ -41,57 +96,106 @@ def write_study_plots(ds: xr.Dataset, folder: str | Path) -> list[Path]:
     folder.mkdir(parents=True, exist_ok=True)
     if not ds.data_vars or "varied" not in ds.attrs:
         return []
-    varied = [v.replace("[", "_").replace("]", "") for v in json.loads(ds.attrs["varied"])]
+    varied = varied_dims(ds)
     if "rms_error_deg" in ds:
         return _accuracy_plots(ds, varied, folder)
     return _design_plots(ds, varied, folder)
 
 
-def _accuracy_plots(ds: xr.Dataset, varied: list[str], folder: Path) -> list[Path]:
+def _accuracy_plots(ds: xr.Dataset, varied: list[tuple[str, str]], folder: Path) -> list[Path]:
     import matplotlib.pyplot as plt
 
     rms = ds["rms_error_deg"]
+    dims = [d for d, _ in varied]
     written = []
-    for dim in varied:
-        fig, ax = plt.subplots(figsize=(6, 4))
-        others = [d for d in varied if d != dim]
+    for dim, stem in varied:
+        fig, ax = plt.subplots(figsize=(7.5, 4))
+        others = [d for d in dims if d != dim]
         for alg in ds["algorithm"].values:
             curve = rms.sel(algorithm=alg)
             if others:
                 curve = curve.min(dim=others)
             ax.plot(ds[dim].values, curve.values, marker="o", label=str(alg))
-        ax.set(xlabel=dim, ylabel="RMS angle error (deg)", yscale="log",
-               title=f"accuracy against {dim}" + (" (best over other parameters)"
-                                                  if others else ""))
-        ax.legend(fontsize=7)
+        ax.set(xlabel=field_label(ds, dim), ylabel="RMS angle error (deg)")
+        if np.nanmin(rms.values, initial=np.inf) > 0:
+            ax.set_yscale("log")
+        _title(ax, f"RMS angle error against {field_label(ds, dim)}"
+               + (" (best over the other fields)" if others else ""))
+        _legend_outside(ax)
         fig.tight_layout()
-        written.append(_save(fig, folder / f"rms_vs_{dim}.png"))
+        written.append(_save(fig, folder / f"rms_vs_{stem}.png"))
+        written += _figures_vs(ds, dim, stem, others, folder)
     best = rms.min(dim="algorithm")
     written += _heatmaps(ds, varied, best, "best RMS angle error (deg)",
-                         "best algorithm's RMS error", folder, reduce="min")
-    fig, ax = plt.subplots(figsize=(6, 4))
+                         "RMS angle error of the best algorithm", folder, reduce="min")
+    fig, ax = plt.subplots(figsize=(7.5, 4))
     fov = ds["usable_fov_deg"]
     for alg in ds["algorithm"].values:
         x = np.ravel(fov.sel(algorithm=alg).values)
         y = np.ravel(rms.sel(algorithm=alg).values)
         ax.scatter(x, y, s=14, label=str(alg))
-    ax.set(xlabel="usable FOV half-width (deg)", ylabel="RMS angle error (deg)", yscale="log",
-           title="FOV against accuracy: every design point")
-    ax.legend(fontsize=7)
+    threshold = ds.attrs.get("threshold_deg")
+    ax.set(xlabel="usable FOV half-width (deg)" + (f", error < {threshold:g}°"
+                                                  if threshold is not None else ""),
+           ylabel="RMS angle error (deg)")
+    if np.nanmin(rms.values, initial=np.inf) > 0:
+        ax.set_yscale("log")
+    _title(ax, "FOV against accuracy: every design point and algorithm")
+    _legend_outside(ax)
     fig.tight_layout()
     written.append(_save(fig, folder / "fov_vs_accuracy.png"))
     return written
 
 
-def _design_plots(ds: xr.Dataset, varied: list[str], folder: Path) -> list[Path]:
+def _figures_vs(ds: xr.Dataset, dim: str, stem: str, others: list[str],
+                folder: Path) -> list[Path]:
+    """Signal, stray fraction, albedo error and geometric FOV against one field, per axis."""
     import matplotlib.pyplot as plt
 
+    names = [n for n in POINT_FIGURES if n in ds]
+    if not names:
+        return []
+    cols = 2 if len(names) > 1 else 1
+    rows = (len(names) + 1) // 2
+    fig, axes = plt.subplots(rows, cols, figsize=(9, 3.2 * rows), squeeze=False)
+    x = ds[dim].values
+    for ax, name in zip(axes.flat, names, strict=False):
+        values = ds[name]
+        if "algorithm" in values.dims:  # the algorithm with the lowest RMS at each point
+            best = ds["rms_error_deg"].fillna(np.inf).argmin(dim="algorithm")
+            values = values.isel(algorithm=best)
+        series = ([(f"{a} axis", values.sel(axis=a)) for a in ds["axis"].values]
+                  if "axis" in values.dims else [("", values)])
+        for label, v in series:
+            mean = v.mean(dim=others) if others else v
+            ax.plot(x, mean.values, marker="o", label=label or None)
+            if others:
+                ax.fill_between(x, v.min(dim=others).values, v.max(dim=others).values,
+                                alpha=0.2)
+        ax.set_xlabel(field_label(ds, dim), fontsize=8)
+        ax.set_title(textwrap.fill(POINT_FIGURES[name], 40), fontsize=9)
+        ax.tick_params(labelsize=8)
+        if any(label for label, _ in series):
+            ax.legend(fontsize=7)
+    for ax in list(axes.flat)[len(names):]:
+        ax.set_visible(False)
+    fig.suptitle(f"design figures against {field_label(ds, dim)}"
+                 + (" (mean; shaded: range over the other fields)" if others else ""),
+                 fontsize=10)
+    fig.tight_layout()
+    return [_save(fig, folder / f"figures_vs_{stem}.png")]
+
+
+def _design_plots(ds: xr.Dataset, varied: list[tuple[str, str]], folder: Path) -> list[Path]:
+    import matplotlib.pyplot as plt
+
+    dims = [d for d, _ in varied]
     written = []
     figures = [n for n in DESIGN_FIGURES if n in ds]
     for name in figures:
-        for dim in varied:
-            fig, ax = plt.subplots(figsize=(6, 4))
-            others = [d for d in varied if d != dim]
+        for dim, stem in varied:
+            fig, ax = plt.subplots(figsize=(7.5, 4))
+            others = [d for d in dims if d != dim]
             x = ds[dim].values
             for axis in ds["axis"].values:
                 values = ds[name].sel(axis=axis)
@@ -100,12 +204,12 @@ def _design_plots(ds: xr.Dataset, varied: list[str], folder: Path) -> list[Path]
                 if others:
                     ax.fill_between(x, values.min(dim=others).values,
                                     values.max(dim=others).values, alpha=0.2)
-            ax.set(xlabel=dim, ylabel=DESIGN_FIGURES[name],
-                   title=f"{DESIGN_FIGURES[name]} against {dim}"
-                   + (" (mean; range over the other fields)" if others else ""))
-            ax.legend(fontsize=7)
+            ax.set(xlabel=field_label(ds, dim), ylabel=DESIGN_FIGURES[name])
+            _title(ax, f"{DESIGN_FIGURES[name]} against {field_label(ds, dim)}"
+                   + (" (mean; shaded: range over the other fields)" if others else ""))
+            _legend_outside(ax)
             fig.tight_layout()
-            written.append(_save(fig, folder / f"{name}_vs_{dim}.png"))
+            written.append(_save(fig, folder / f"{name}_vs_{stem}.png"))
     if "geometric_fov_deg" in ds:
         fov = ds["geometric_fov_deg"].sel(axis="alpha")
         written += _heatmaps(ds, varied, fov, "geometric FOV half-width, α (deg)",
@@ -113,21 +217,31 @@ def _design_plots(ds: xr.Dataset, varied: list[str], folder: Path) -> list[Path]
     return written
 
 
-def _heatmaps(ds: xr.Dataset, varied: list[str], values: xr.DataArray, label: str,
-              title: str, folder: Path, reduce: str) -> list[Path]:
+def _heatmaps(ds: xr.Dataset, varied: list[tuple[str, str]], values: xr.DataArray,
+              label: str, title: str, folder: Path, reduce: str) -> list[Path]:
     import matplotlib.pyplot as plt
 
+    dims = [d for d, _ in varied]
+    stems = dict(varied)
     written = []
-    for a, b in combinations(varied, 2):
+    for a, b in combinations(dims, 2):
         if not (_numeric(ds[a].values) and _numeric(ds[b].values)):
             continue  # a field of names (materials, say) has no axis to plot a map on
-        rest = [d for d in varied if d not in (a, b)]
+        rest = [d for d in dims if d not in (a, b)]
         grid = getattr(values, reduce)(dim=rest) if rest else values
         grid = grid.transpose(b, a)
-        fig, ax = plt.subplots(figsize=(6, 4.5))
+        fig, ax = plt.subplots(figsize=(7, 5))
         im = ax.pcolormesh(ds[a].values, ds[b].values, grid.values, shading="nearest")
         fig.colorbar(im, ax=ax, label=label)
-        ax.set(xlabel=a, ylabel=b, title=title)
+        if grid.size <= MAX_ANNOTATED_CELLS:  # small grids: the numbers themselves
+            for (j, i), value in np.ndenumerate(grid.values):
+                ax.text(ds[a].values[i], ds[b].values[j], f"{value:.3g}", ha="center",
+                        va="center", fontsize=8, color="w",
+                        path_effects=[_outline()])
+        ax.set(xlabel=field_label(ds, a), ylabel=field_label(ds, b))
+        what = {"min": "best", "mean": "mean"}[reduce]
+        _title(ax, title + (f" ({what} over {', '.join(field_label(ds, r) for r in rest)})"
+                            if rest else ""))
         fig.tight_layout()
-        written.append(_save(fig, folder / f"heatmap_{a}__{b}.png"))
+        written.append(_save(fig, folder / f"heatmap_{stems[a]}__{stems[b]}.png"))
     return written

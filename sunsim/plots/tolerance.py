@@ -47,6 +47,9 @@ def write_tolerance_plots(ds: xr.Dataset, folder: str | Path, *, requirement_deg
     if reference_deg is not None and reference_deg != requirement_deg:
         ax.axvline(reference_deg, color="k", ls=":",
                    label=f"{reference_deg:g}°: {percentile_of(v, reference_deg):.0f}th percentile")
+    from matplotlib.ticker import MaxNLocator
+
+    ax.yaxis.set_major_locator(MaxNLocator(integer=True))  # counts of units
     ax.set(xlabel="3σ = 3 × RMS angle error (deg)", ylabel="units",
            title=f"{scene}: {n} as-built units, {label}")
     ax.legend(fontsize=8)
@@ -71,9 +74,13 @@ def write_tolerance_plots(ds: xr.Dataset, folder: str | Path, *, requirement_deg
     floor = ranking.pop("(floor)")
     names = sorted(ranking, key=ranking.get)
     fig, ax = plt.subplots(figsize=(7, 0.4 * len(names) + 1.8))
-    ax.barh(names, [ranking[k] for k in names], color="tab:orange")
+    bars = ax.barh(names, [ranking[k] for k in names], color="tab:orange")
+    ax.bar_label(bars, labels=[f"{ranking[k]:.3g}" for k in names], fontsize=7, padding=2)
     ax.set(xlabel=f"added mean 3σ² per 1σ² of the tolerance (deg²; floor {floor:.3g} deg²)",
            title=f"{scene}: what each tolerance costs ({label})")
+    if n < 3 * max(len(names), 1):  # an underdetermined split: say so on the figure
+        ax.text(0.98, 0.02, f"{n} units for {len(names)} tolerances: a rough ranking",
+                transform=ax.transAxes, ha="right", va="bottom", fontsize=8, color="0.3")
     ax.grid(alpha=0.3, axis="x")
     fig.tight_layout()
     written.append(atomic_figure(fig, folder / "sensitivity.png"))

@@ -1,7 +1,8 @@
-"""Rendered irradiance frames: per-pixel power, irradiance and Monte Carlo error per component.
+"""Rendered frames: the power each pixel absorbs, and its Monte Carlo error, per component.
 
 A :class:`PowerFrame` holds, for every detector, arrays shaped ``(component, case, row, col)``:
-power in W and its standard error. Irradiance is power over each pixel's active area (W/m²).
+the absorbed power per pixel in the detector's band (W) and its standard error. The absorbed
+irradiance is that power over each pixel's active area (W/m²).
 Values are stored as float32 once accumulation (in Float64) is done; the Monte Carlo error is
 many orders above float32 rounding.
 """
@@ -20,7 +21,8 @@ COMPONENTS = ("direct", "albedo", "stray")
 
 @dataclass(eq=False)
 class DetectorFrame:
-    """One detector's pixels. ``power_w`` and ``stderr_w``: (component, case, row, col).
+    """One detector's pixels. ``power_w`` (absorbed power per pixel, W) and ``stderr_w`` (its
+    Monte Carlo standard error, W): (component, case, row, col).
 
     A render with ``tally="marginals"`` fills ``marginals`` (row and column sums and a window,
     :class:`~sunsim.transport.tally.Marginals`) and leaves the pixel arrays empty, shaped
@@ -43,11 +45,13 @@ class DetectorFrame:
         return np.sqrt((self.stderr_w**2).sum(axis=0))
 
     def irradiance_w_m2(self) -> np.ndarray:
+        """Absorbed irradiance: the absorbed power over each pixel's active area (W/m²)."""
         return self.power_w / self.active_area_m2
 
     def to_xarray(self):
-        """A Dataset with dimensions (component, case, row, col): power_w and stderr_w (W),
-        irradiance_w_m2 (W/m²); :mod:`sunsim.transport.frame_views`."""
+        """A Dataset with dimensions (component, case, row, col): power_w (absorbed power per
+        pixel) and stderr_w (W), irradiance_w_m2 (absorbed irradiance, W/m²);
+        :mod:`sunsim.transport.frame_views`."""
         from sunsim.transport.frame_views import detector_dataset
 
         return detector_dataset(self)

@@ -1,9 +1,10 @@
 """Notebook views of rendered frames: labelled xarray objects and one-line reprs.
 
 :meth:`PowerFrame.to_xarray` and :meth:`DetectorFrame.to_xarray` call these. A detector becomes a
-Dataset with dimensions ``(component, case, row, col)``: ``power_w`` and ``stderr_w`` (W),
-``irradiance_w_m2`` (W/m²), and, when the frame knows its scene, the pixel-centre coordinates
-``x_mm``/``y_mm`` on the detector's own axes. A whole frame becomes an ``xr.DataTree`` with one
+Dataset with dimensions ``(component, case, row, col)``: ``power_w`` (the absorbed power per
+pixel) and ``stderr_w`` (W), ``irradiance_w_m2`` (the absorbed irradiance, W/m²), and, when
+the frame knows its scene, the pixel-centre coordinates ``x_mm``/``y_mm`` on the detector's own
+axes. A whole frame becomes an ``xr.DataTree`` with one
 child per detector and the per-case sun vectors and angles at the root.
 """
 
@@ -41,12 +42,12 @@ def detector_dataset(det: DetectorFrame, pitch_mm: tuple[float, float] | None = 
     coords: dict = {"component": list(COMPONENTS), "case": np.arange(det.power_w.shape[1])}
     if det.marginals is not None and det.power_w.shape[2] == 0:
         m = det.marginals
-        data = {"row_w": (("component", "case", "row"), m.row_w, _a("power summed over each "
-                                                                    "row's columns", "W")),
-                "col_w": (("component", "case", "col"), m.col_w, _a("power summed over each "
-                                                                    "column's rows", "W")),
+        data = {"row_w": (("component", "case", "row"), m.row_w, _a("absorbed power summed over "
+                                                                    "each row's columns", "W")),
+                "col_w": (("component", "case", "col"), m.col_w, _a("absorbed power summed over "
+                                                                    "each column's rows", "W")),
                 "window_w": (("component", "case", "win_row", "win_col"), m.window_w,
-                             _a("pixel power inside the window", "W")),
+                             _a("absorbed power per pixel inside the window", "W")),
                 "window_origin_px": (("case", "rc"), m.window_origin_px,
                                      _a("first (row, col) of the window", "1"))}
         coords["rc"] = ["row", "col"]
@@ -60,10 +61,11 @@ def detector_dataset(det: DetectorFrame, pitch_mm: tuple[float, float] | None = 
         coords["y_mm"] = ("row", (np.arange(rows) + 0.5 - rows / 2) * py,
                           _a("pixel centre along the detector's local y", "mm"))
     dims = ("component", "case", "row", "col")
-    data = {"power_w": (dims, det.power_w, _a("optical power per pixel", "W")),
+    data = {"power_w": (dims, det.power_w, _a("absorbed power per pixel", "W")),
             "stderr_w": (dims, det.stderr_w, _a("Monte Carlo standard error of power_w", "W")),
             "irradiance_w_m2": (dims, det.irradiance_w_m2(),
-                                _a("irradiance on the pixel's active area", "W m-2"))}
+                                _a("absorbed irradiance: absorbed power over the pixel's "
+                                   "active area", "W m-2"))}
     return xr.Dataset(data, coords=coords, attrs={**attrs, "tally": "pixels"})
 
 

@@ -22,18 +22,18 @@ def test_two_by_two_study_has_the_right_dimensions(tmp_path):
                      {**TINY, "albedo_rays": 2000})
     ds = run_study(desc, spec, tmp_path / "s.nc", workers=2)
     assert ds.sizes["mask.openings_0.width"] == 2
-    assert ds.sizes["mask.height"] == 2
+    assert ds.sizes["mask_height"] == 2
     assert list(ds["algorithm"].values) == TINY["algorithms"]
     assert list(ds["axis"].values) == ["alpha", "beta"]
-    np.testing.assert_allclose(ds["mask.height"].values, [3.5, 4.5])
+    np.testing.assert_allclose(ds["mask_height"].values, [3.5, 4.5])
     for name in ("rms_error_deg", "three_sigma_deg", "max_error_deg", "usable_fov_deg",
                  "albedo_error_deg", "stray_fraction", "peak_signal_dn", "geometric_fov_deg",
                  "fresnel_number", "vignetting_cutoff_deg"):
         assert name in ds, name
     assert np.all(np.isfinite(ds["rms_error_deg"].values))
     # a taller mask narrows the geometric FOV: tan(fov) = (L/2)/h
-    fov = ds["geometric_fov_deg"].sel(axis="alpha").isel({"mask.openings_0.width": 0})
-    assert fov.sel({"mask.height": 4.5}) < fov.sel({"mask.height": 3.5})
+    fov = ds["geometric_fov_deg"].sel(axis="alpha").isel(mask_openings_0_width=0)
+    assert fov.sel(mask_height=4.5) < fov.sel(mask_height=3.5)
     again = xr.open_dataset(tmp_path / "s.nc")
     assert again.sizes == ds.sizes
 

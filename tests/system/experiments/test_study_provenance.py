@@ -25,7 +25,7 @@ def settings_echo(scene_toml, point, options, threads=None):
 
     desc = loads(scene_toml)
     return xr.Dataset({"rays_used": ((), float(options["rays"])),
-                       "mask_height": ((), float(point["mask.height"])),
+                       "height_used": ((), float(point["mask.height"])),
                        "scene_is_chum": ((), float(desc.name == "chum-dss"))})
 
 

@@ -75,14 +75,14 @@ def _filled(n_heights, widths=(0.02, 0.04, 0.01)):
 
 def test_assembly_matches_xarray():
     asm = _filled(40)
-    pieces = [ds.expand_dims({"mask.height": [k[0]], "mask.width": [k[1]]})
+    pieces = [ds.expand_dims({"mask_height": [k[0]], "mask_width": [k[1]]})
               for k, ds in ((tuple(asm.coords[d][i] for d, i in zip(asm.coords, idx,
                                                                     strict=True)), ds)
                             for idx, ds in asm.pieces.items())]
     ours = asm.dataset({"varied": "[]"})
     theirs = xr.combine_by_coords(pieces, combine_attrs="drop")
     xr.testing.assert_identical(ours.drop_attrs(), theirs.transpose(*ours.dims).drop_attrs())
-    assert list(ours["mask.width"].values) == [0.01, 0.02, 0.04]
+    assert list(ours["mask_width"].values) == [0.01, 0.02, 0.04]
     assert ours.attrs["points_done"] == 120
 
 
@@ -104,8 +104,8 @@ def test_a_partial_study_has_nan_where_points_are_missing():
     asm = store.Assembler({"mask.height": [3.0, 4.0]})
     asm.add({"mask.height": 4.0}, _piece(1, 2))
     ds = asm.dataset({})
-    assert np.isnan(ds["rms_error_deg"].sel({"mask.height": 3.0})).all()
-    assert ds["rms_error_deg"].sel({"mask.height": 4.0}).values.tolist() == [3.0, 2.0]
+    assert np.isnan(ds["rms_error_deg"].sel(mask_height=3.0)).all()
+    assert ds["rms_error_deg"].sel(mask_height=4.0).values.tolist() == [3.0, 2.0]
 
 
 def test_the_study_file_is_rewritten_rarely_enough_to_stay_linear(tmp_path, monkeypatch):

@@ -8,6 +8,7 @@ import pytest
 import xarray as xr
 
 from sunsim.description import presets
+from sunsim.experiments.study_metadata import coordinate_names, describe_study
 from sunsim.frame import sun_vector_deg
 from sunsim.transport.frame import DetectorFrame, PowerFrame
 
@@ -71,14 +72,20 @@ def study_ds() -> xr.Dataset:
     h = np.array([2.0, 3.0, 4.0])
     w = np.array([0.03, 0.05])
     rms = 0.01 + 0.1 / h[:, None, None] + w[None, :, None] * np.array([1.0, 2.0])
-    return xr.Dataset(
-        {"rms_error_deg": (("mask.height", "mask.openings_0.width", "algorithm"), rms,
-                           {"units": "deg"}),
-         "usable_fov_deg": (("mask.height", "mask.openings_0.width", "algorithm"),
-                            40 - rms * 10, {"units": "deg"})},
-        coords={"mask.height": h, "mask.openings_0.width": w, "algorithm": ALGS},
+    dims = ("mask_height", "mask_openings_0_width")
+    axis_figure = np.stack([10 * h[:, None] + w, 20 * h[:, None] - w], axis=-1)
+    ds = xr.Dataset(
+        {"rms_error_deg": ((*dims, "algorithm"), rms),
+         "usable_fov_deg": ((*dims, "algorithm"), 40 - rms * 10),
+         "albedo_error_deg": ((*dims, "algorithm"), np.zeros_like(rms)),  # exact zeros occur
+         "peak_signal_dn": ((*dims, "axis"), 100 * axis_figure),
+         "stray_fraction": ((*dims, "axis"), 1e-4 * axis_figure),
+         "geometric_fov_deg": ((*dims, "axis"), axis_figure)},
+        coords={"mask_height": h, "mask_openings_0_width": w, "algorithm": ALGS,
+                "axis": ["alpha", "beta"]},
         attrs={"varied": json.dumps(["mask.height", "mask.openings[0].width"]),
-               "scene": "synthetic", "points_done": 6})
+               "scene": "synthetic", "points_done": 6, "threshold_deg": 0.5})
+    return describe_study(ds, coordinate_names(["mask.height", "mask.openings[0].width"]))
 
 
 def _band(n: int, centre: float, width: float = 3.0) -> np.ndarray:

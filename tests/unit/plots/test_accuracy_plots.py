@@ -115,8 +115,12 @@ def test_summary_defines_columns_gives_settings_and_embeds_figures(dss_ds, figur
 
 def test_summary_of_any_dataset_has_default_tables(study_ds, tmp_path):
     md = write_summary(study_ds, tmp_path / "s.md").read_text()
-    assert "rms_error_deg (deg)" in md
-    assert "| mask.height |" in md or "mask.height" in md
+    assert "RMS angle error (degree)" in md  # the long name and units head the column
+    assert "| mask.height (mm) | mask.openings[0].width (mm) |" in md  # the fields as typed
+    for name in ("peak_signal_dn", "stray_fraction", "albedo_error_deg"):
+        row = next(line for line in md.splitlines() if line.startswith(f"| `{name}`"))
+        assert "–" not in row.split("|")[4], row  # units given
+        assert len(row.split("|")[5].strip()) > 40, row  # and a definition
     assert md.count("\n| ") >= 12  # 3 × 2 × 2 rows plus headers
 
 

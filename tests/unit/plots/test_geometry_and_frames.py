@@ -86,3 +86,50 @@ def test_exr_records_bin_size_and_origin(dss_frame, tmp_path):
     origin = json.loads(head["sunsim.grid_origin_mm"])
     assert origin[0] == pytest.approx(-1024 * 0.0078 / 2)
     assert json.loads(head["sunsim.cases"])[0]["alpha_deg"] == pytest.approx(20.0)
+
+
+def _as_marginals(frame, window=64):
+    """The frame as a marginal tally would give it: row and column sums and a window."""
+    import numpy as np
+
+    from sunsim.transport.frame import DetectorFrame, PowerFrame
+    from sunsim.transport.tally import Marginals
+
+    dets = []
+    for det in frame.detectors:
+        p, e = det.power_w.astype(np.float64), det.stderr_w.astype(np.float64)
+        peak = np.unravel_index(int(np.argmax(p[0, 0])), p.shape[2:])
+        r0, c0 = (max(0, int(v) - window // 2) for v in peak)
+        win = (slice(None), slice(None), slice(r0, r0 + window), slice(c0, c0 + window))
+        marg = Marginals(p.sum(axis=3).astype(np.float32),
+                         np.sqrt((e**2).sum(axis=3)).astype(np.float32),
+                         p.sum(axis=2).astype(np.float32),
+                         np.sqrt((e**2).sum(axis=2)).astype(np.float32),
+                         p[win].astype(np.float32), e[win].astype(np.float32),
+                         np.array([[r0, c0]], np.int64))
+        empty = np.zeros((3, 1, 0, 0), np.float32)
+        dets.append(DetectorFrame(det.label, det.active_area_m2, empty, empty.copy(), marg))
+    return PowerFrame(dets, frame.sun_vectors, None, frame.scene_toml, frame.rays,
+                      frame.albedo_rays, frame.seed, frame.versions, frame.optics)
+
+
+def test_a_marginal_tally_frame_writes_an_exr_and_reads_back_equal(aps_frame, tmp_path):
+    import OpenEXR
+
+    from sunsim.transport.exr import read_exr, write_exr
+
+    frame = _as_marginals(aps_frame)
+    path = write_exr(frame, tmp_path / "m.exr")
+    assert read_exr(path) == frame
+    parts = {p.name(): p for p in OpenEXR.File(str(path)).parts}
+    assert set(parts) == {"aps.rows", "aps.cols", "aps.window"}
+    window = parts["aps.window"].header
+    assert json.loads(window["sunsim.window_origin_px"]) == \
+        frame.detectors[0].marginals.window_origin_px.tolist()
+    assert "absorbed power per pixel" in window["sunsim.units"]
+    assert json.loads(window["sunsim.pixel_pitch_mm"]) == [0.0055, 0.0055]
+    # The sums conserve the power: every pixel is counted once in the rows and in the columns.
+    m = read_exr(path).detectors[0].marginals
+    assert m.row_w[0].sum() == pytest.approx(m.col_w[0].sum(), rel=1e-5)
+    assert m.row_w[0].sum() == pytest.approx(float(aps_frame.detectors[0].power_w[0].sum()),
+                                             rel=1e-5)

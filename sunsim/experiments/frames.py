@@ -1,0 +1,272 @@
+"""Synthetic digital frames with their truth: the test data of a sun-sensor algorithm.
+
+Every case of a source (:mod:`sunsim.experiments.frames_sources`) is rendered once, in batches
+(:class:`~sunsim.transport.render.Renderer`, or the tracer with each mission step's occulter
+and albedo map), scaled by the source's irradiance factor, and read out ``repeats`` times by the
+kind's electronics:
+
+- **dss** line arrays and **aps** images: :class:`~sunsim.electronics.line_array.
+  ElectronicsModel` per detector (shot, dark and read noise, PRNU/DSNU, full well, ADC), at the
+  exposure the scene's electronics choose for the noise-free frame (auto-exposure included) or
+  at ``exposure_ms``. An APS frame is the whole image (the accuracy run's marginal readout
+  exists to avoid exactly that; here the image is the product).
+- **qpd**: the four element signals of the diode's carrier collection
+  (:class:`~sunsim.sensors.qpd.collected.CollectedQPD`) through the photodiode chain
+  (:class:`~sunsim.electronics.photodiode.Photodiode`), full scale = the whole normal-incidence
+  spot on one element, as the accuracy run sets it.
+
+Repeats are noise realisations over one render: the rendered power (its Monte Carlo error
+included) is the same in every repeat. Seeds: the render of frames ``[i, j)`` of group ``g``
+uses ``SeedSequence([seed, 1, g, i])``, the noise of frame ``i`` ``SeedSequence([seed, 2, i])``;
+the same settings give the same bits.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from pathlib import Path
+from typing import Annotated, Literal
+
+import numpy as np
+import xarray as xr
+from pydantic import Field
+
+from sunsim.description.base import Settings
+from sunsim.description.model import SensorDescription
+from sunsim.experiments.frames_dataset import frames_dataset, write_frames
+from sunsim.experiments.frames_sources import FrameCases
+from sunsim.transport.frame import COMPONENTS, DetectorFrame, PowerFrame
+
+#: Cases × pixels per render call: bounds the tally's memory (an APS image is 1 M pixels).
+MAX_PIXEL_CASES = 2_000_000
+__all__ = ["FramesConfig", "Readout", "frames_dataset", "run_frames", "write_frames"]
+Progress = Callable[[int, int], None]
+
+
+class FramesConfig(Settings):
+    """Settings of one ``frames`` run; the defaults live here only.
+
+    .. list-table::
+       :header-rows: 1
+
+       * - field
+         - meaning
+         - default
+       * - ``rays``
+         - sun rays per frame (stray light, and the direct light when it is geometric)
+         - 100 000
+       * - ``albedo_rays``
+         - Earth rays per frame (scenes with an ``[earth]`` section and missions)
+         - 0
+       * - ``seed``
+         - master seed of the renders and the noise
+         - 0
+       * - ``repeats``
+         - noisy readouts per frame
+         - 1
+       * - ``exposure_ms``
+         - exposure (integration) time (ms); None: as the scene's electronics say
+         - None
+       * - ``optics``
+         - direct light: ``auto``, ``wave`` or ``geometric`` (missions: geometric)
+         - ``auto``
+       * - ``max_depth``
+         - surface interactions per ray
+         - 8
+       * - ``expected``
+         - also store the noise-free expected DN
+         - False
+    """
+
+    rays: Annotated[int, Field(ge=1, le=2**32 - 1)] = 100_000
+    albedo_rays: Annotated[int, Field(ge=0, le=2**32 - 1)] = 0
+    seed: Annotated[int, Field(ge=0)] = 0
+    repeats: Annotated[int, Field(ge=1, le=10_000)] = 1
+    exposure_ms: Annotated[float, Field(gt=0.0, le=1.0e5)] | None = None
+    optics: Literal["auto", "wave", "geometric"] = "auto"
+    max_depth: Annotated[int, Field(ge=1, le=64)] = 8
+    expected: bool = False
+
+
+def _seed(*parts: int) -> int:
+    return int(np.random.SeedSequence([int(p) for p in parts]).generate_state(1)[0] % 2**31)
+
+
+def with_exposure(desc: SensorDescription, exposure_ms: float | None) -> SensorDescription:
+    """``desc`` with a fixed exposure time (auto-exposure and EXP code off), or as it is."""
+    if exposure_ms is None:
+        return desc
+    return desc.with_updates({"electronics.auto_exposure": False,
+                              "electronics.exposure_code": None,
+                              "electronics.exposure_ms": float(exposure_ms)})
+
+
+# ---------------------------------------------------------------------- the kind's readout
+class Readout:
+    """Power frames → DN of one scene: its render description and per-detector electronics."""
+
+    def __init__(self, desc: SensorDescription) -> None:
+        self.desc = desc
+        self.labels = [d.label for d in desc.detector]
+        self.render_desc = desc
+        if desc.kind == "qpd":
+            from sunsim.electronics.photodiode import Photodiode
+            from sunsim.physics.sun import SunModel
+            from sunsim.sensors.qpd.collected import CollectedQPD
+            from sunsim.sensors.qpd.geometry import QPDGeometry
+
+            self.collected = CollectedQPD.build(desc)
+            self.render_desc = self.collected.description
+            spot_w = (SunModel.from_scene(desc.sun).irradiance_w_m2 * math.pi
+                      * QPDGeometry.from_scene(desc).spot_radius_mm**2 * 1e-6)
+            self.diode = Photodiode.from_scene(desc, spot_w, self.collected.index)
+        else:
+            from sunsim.electronics.line_array import ElectronicsModel
+
+            self.models = [ElectronicsModel.from_scene(desc, i) for i in range(len(self.labels))]
+
+    def pixel_shape(self, i: int) -> tuple[int, ...]:
+        """One frame's DN shape of detector ``i``: (pixel,), (row, col) or (element,)."""
+        if self.desc.kind == "qpd":
+            return (4,)
+        det = self.desc.detector[i]
+        return (det.cols,) if det.rows == 1 else (det.rows, det.cols)
+
+    def full_scale_dn(self, i: int) -> int:
+        return self.diode.top_dn if self.desc.kind == "qpd" else self.models[i].full_scale_dn
+
+    @staticmethod
+    def render_description(desc: SensorDescription) -> SensorDescription:
+        """The description rendered for ``desc``: a QPD's diode as a fine map of bins."""
+        if desc.kind != "qpd":
+            return desc
+        from sunsim.sensors.qpd.collected import CollectedQPD
+
+        return CollectedQPD.build(desc).description
+
+    def read(self, frame: PowerFrame, seeds: list[int], repeats: int) -> list[list[dict]]:
+        """Every case k of ``frame`` with noise seed ``seeds[k]``: per detector, repeats ×
+        (dn, saturated, lit), the exposure (ms), the noise-free expected DN and the
+        noise-free power per component (W)."""
+        if self.desc.kind == "qpd":
+            elements = self.collected.response(frame)[0]  # (case, 4)
+            det = frame.detectors[self.collected.index]
+            out = []
+            for k, seed in enumerate(seeds):
+                dn, lit = self.diode.read(np.broadcast_to(elements[k], (repeats, 4)), seed)
+                out.append([{"dn": dn.astype(np.uint16), "saturated": dn >= self.diode.top_dn,
+                             "lit": np.asarray(lit), "exposure_ms": self.diode.integration_s
+                             * 1e3, "exposure_code": -1,
+                             "expected": self.diode.expected_dn(elements[k]),
+                             "components": det.power_w[:, k].sum(axis=(-2, -1))}])
+            return out
+        return [[self._read_array(i, det, model, k, seed, repeats)
+                 for i, (det, model) in enumerate(zip(frame.detectors, self.models, strict=True))]
+                for k, seed in enumerate(seeds)]
+
+    def _read_array(self, i: int, det: DetectorFrame, model, k: int, seed: int,
+                    repeats: int) -> dict:
+        power = det.total_w()[k].astype(np.float64)
+        t_s, code = model.resolve_exposure(power)
+        counts = model.render(np.broadcast_to(power, (repeats, *power.shape)),
+                              seed=_seed(seed, i), exposure_s=float(t_s))
+        shape = (repeats, *self.pixel_shape(i))
+        return {"dn": counts.dn.reshape(shape), "saturated": counts.saturated.reshape(shape),
+                "lit": np.asarray(counts.illuminated).reshape(repeats),
+                "exposure_ms": float(t_s) * 1e3,
+                "exposure_code": -1 if code is None else int(code),
+                "expected": model.expected_dn(power, float(t_s)).reshape(shape[1:]),
+                "components": det.power_w[:, k].sum(axis=(-2, -1))}
+
+
+def _one_case(frame: PowerFrame, k: int) -> PowerFrame:
+    """Case ``k`` of ``frame`` alone (the EXR of one frame)."""
+    dets = [DetectorFrame(d.label, d.active_area_m2, d.power_w[:, k:k + 1].copy(),
+                          d.stderr_w[:, k:k + 1].copy()) for d in frame.detectors]
+    nadirs = None if frame.nadir_vectors is None else frame.nadir_vectors[k:k + 1]
+    return PowerFrame(dets, frame.sun_vectors[k:k + 1], nadirs, frame.scene_toml, frame.rays,
+                      frame.albedo_rays, frame.seed, frame.versions, frame.optics,
+                      frame.wavelength_nm)
+
+
+# ---------------------------------------------------------------------- rendering
+def render_batches(readout: Readout, cases: FrameCases, cfg: FramesConfig):
+    """Yield (frame indices, PowerFrame) batch by batch, the power scaled per frame."""
+    from sunsim.transport.frame import frame_from_tally
+    from sunsim.transport.render import Renderer
+    from sunsim.transport.tracer import Case, RenderSettings
+
+    pixels = sum(d.rows * d.cols for d in readout.render_desc.detector)
+    chunk = max(1, MAX_PIXEL_CASES // pixels)
+    held: tuple[str, Renderer] | None = None  # one scene's renderer at a time
+    optics = "geometric" if cases.geometric_only else cfg.optics
+    for g, (scene, rows, tracer_cases) in enumerate(cases.groups):
+        render_desc = (readout.render_desc if scene is None
+                       else Readout.render_description(scene))
+        key = render_desc.model_dump_json()
+        if held is None or held[0] != key:
+            held = (key, Renderer(render_desc, optics=optics))
+        renderer = held[1]
+        albedo = cfg.albedo_rays if render_desc.earth is not None else 0
+        for start in range(0, rows.size, chunk):
+            idx = rows[start:start + chunk]
+            seed = _seed(cfg.seed, 1, g, int(idx[0]))
+            if tracer_cases is None:
+                frame = renderer.render([tuple(s) for s in cases.suns[idx]], rays=cfg.rays,
+                                        albedo_rays=albedo, seed=seed, max_depth=cfg.max_depth)
+            else:
+                batch = [Case(c.sun, c.nadir, occulter=c.occulter, albedo_map=c.albedo_map)
+                         for c in tracer_cases[start:start + chunk]]
+                settings = RenderSettings(rays=cfg.rays, albedo_rays=albedo, seed=seed,
+                                          max_depth=cfg.max_depth)
+                frame = frame_from_tally(render_desc, renderer.tracer.render(batch, settings),
+                                         batch, settings)
+                frame.optics = renderer.optics
+            s = cases.scale[idx].astype(np.float32)[None, :, None, None]
+            for det in frame.detectors:
+                det.power_w *= s
+                det.stderr_w *= s
+            yield idx, frame
+
+
+def run_frames(desc: SensorDescription, cases: FrameCases, cfg: FramesConfig, *,
+               exr_folder: Path | None = None, progress: Progress | None = None) -> xr.Dataset:
+    """Render, read out and label every frame of ``cases``; EXR of each frame's irradiance into
+    ``exr_folder`` (``frame_NNNNN.exr``, written as each batch finishes) if given."""
+    from sunsim.transport.exr import write_exr
+
+    desc = with_exposure(desc, cfg.exposure_ms)
+    if cfg.exposure_ms is not None:
+        cases.groups = [(None if s is None else with_exposure(s, cfg.exposure_ms), r, c)
+                        for s, r, c in cases.groups]
+    readout = Readout(desc)
+    n, reps, n_det = cases.n, cfg.repeats, len(readout.labels)
+    store = {key: [np.zeros((n, reps, *readout.pixel_shape(i)), dtype)
+                   for i in range(n_det)]
+             for key, dtype in (("dn", np.uint16), ("saturated", np.int8))}
+    expected = [np.zeros((n, *readout.pixel_shape(i)), np.float32) for i in range(n_det)]
+    lit = np.zeros((n, reps, n_det), np.int8)
+    exposure = np.zeros((n, n_det))
+    code = np.zeros((n, n_det), np.int16)
+    power = np.zeros((n, n_det, len(COMPONENTS)))
+    optics: tuple[str, ...] = ()
+    done = 0
+    if progress:
+        progress(0, n)
+    for idx, frame in render_batches(readout, cases, cfg):
+        optics = tuple(frame.optics)
+        seeds = [_seed(cfg.seed, 2, int(f)) for f in idx]
+        for j, (f, dets) in enumerate(zip(idx, readout.read(frame, seeds, reps), strict=True)):
+            for i, det in enumerate(dets):
+                store["dn"][i][f], store["saturated"][i][f] = det["dn"], det["saturated"]
+                lit[f, :, i], exposure[f, i] = det["lit"], det["exposure_ms"]
+                code[f, i], expected[i][f], power[f, i] = (det["exposure_code"],
+                                                           det["expected"], det["components"])
+            if exr_folder is not None:
+                write_exr(_one_case(frame, j), exr_folder / f"frame_{int(f):05d}.exr")
+        done += idx.size
+        if progress:
+            progress(done, n)
+    return frames_dataset(readout, cases, cfg, store, expected, lit, exposure, code, power,
+                          optics)

@@ -1,0 +1,273 @@
+"""Where ``sunsim frames`` takes its sun directions from: a list, a grid, a file or a mission.
+
+Each source gives one case per frame (:class:`FrameCases`): the true sun vector in the sensor
+frame and, for a mission, the step's nadir, the Earth as the occulter of the solar disk (the
+eclipsed Sun renders as the partial disk it is), the albedo map turned into the sensor frame,
+the irradiance scale ``(r_ref/r)²`` and the step's time and eclipse fraction. Angles are the
+projected angles of docs/conventions.md (``tan α = s_x/s_z``).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass, field
+from datetime import timedelta
+from pathlib import Path
+
+import numpy as np
+
+from sunsim.description.model import SensorDescription
+from sunsim.errors import SunsimInputError
+from sunsim.frame import sun_vector_deg
+
+#: Projected angles beyond this (deg) put the Sun on the sensor's horizon: refused.
+MAX_ANGLE_DEG = 89.0
+
+
+@dataclass
+class FrameCases:
+    """One case per frame.
+
+    ``suns`` (frame, 3): true unit sun vectors, sensor frame. ``groups``: (scene or None (the
+    run's own), frame indices, tracer cases or None) rendered together: None renders the
+    scene's own Earth, if any, through
+    :class:`~sunsim.transport.render.Renderer`; tracer cases carry each step's occulter and
+    albedo map. ``scale`` (frame,): factor on the rendered power (the Sun's distance).
+    ``variables``: per-frame dataset variables, name → (dims, values, attrs). ``attrs``: what
+    the source was. ``geometric_only``: the source's cases render with the tracer's direct
+    light only (per-case occulters; the wave-optics model takes the scene's Earth).
+    """
+
+    suns: np.ndarray
+    groups: list[tuple[SensorDescription | None, np.ndarray, list | None]]
+    scale: np.ndarray
+    variables: dict[str, tuple] = field(default_factory=dict)
+    attrs: dict[str, object] = field(default_factory=dict)
+    geometric_only: bool = False
+
+    @property
+    def n(self) -> int:
+        return int(self.suns.shape[0])
+
+
+def _check_angles(values: np.ndarray, option: str) -> None:
+    bad = values[~(np.abs(values) <= MAX_ANGLE_DEG)]
+    if bad.size:
+        raise SunsimInputError(f"projected angles must lie within ±{MAX_ANGLE_DEG:g} deg, got "
+                               f"{float(bad[0]):g}", field=option)
+
+
+def parse_angles(texts: list[str] | None, option: str) -> np.ndarray:
+    """``["1,2", "3"]`` → [1, 2, 3] (deg); one-line error naming ``option``."""
+    out: list[float] = []
+    for text in texts or []:
+        for part in str(text).split(","):
+            try:
+                out.append(float(part))
+            except ValueError:
+                raise SunsimInputError(f"expected numbers (deg), got '{part.strip()}'",
+                                       field=option) from None
+    values = np.asarray(out, float)
+    _check_angles(values, option)
+    return values
+
+
+def _simple(desc: SensorDescription, suns: np.ndarray, attrs: dict) -> FrameCases:
+    suns = np.asarray(suns, float).reshape(-1, 3)
+    return FrameCases(suns, [(None, np.arange(suns.shape[0]), None)], np.ones(suns.shape[0]),
+                      attrs=attrs)
+
+
+def from_angles(desc: SensorDescription, alpha_deg: np.ndarray, beta_deg: np.ndarray
+                ) -> FrameCases:
+    """Pairs (α_i, β_i); a single value on one side pairs with every value on the other."""
+    a, b = np.atleast_1d(alpha_deg), np.atleast_1d(beta_deg)
+    if a.size == 0:
+        a = np.zeros(max(b.size, 1))
+    if b.size == 0:
+        b = np.zeros(a.size)
+    if a.size != b.size and 1 not in (a.size, b.size):
+        raise SunsimInputError(f"{a.size} alpha values and {b.size} beta values: give as many "
+                               "of each (pairs) or a single value for one of them", field="--beta")
+    a, b = np.broadcast_arrays(a, b)
+    return _simple(desc, sun_vector_deg(a, b), {"source": "directions (alpha, beta pairs)"})
+
+
+def grid_axis_deg(desc: SensorDescription, step_deg: float) -> np.ndarray:
+    """Symmetric axis ``−n·step … n·step`` (deg) over the design's field of view."""
+    if not step_deg > 0.0:
+        raise SunsimInputError(f"must be > 0 deg, got {step_deg:g}", field="--grid")
+    if desc.kind == "aps":
+        from sunsim.physics.sun import SunModel
+        from sunsim.sensors.aps.layout import PinholeLayout
+
+        fov = PinholeLayout.from_scene(desc).default_fov_deg(
+            SunModel.from_scene(desc.sun).angular_radius_rad)
+    elif desc.kind == "qpd":
+        from sunsim.sensors.qpd.geometry import QPDGeometry, qpd_fov_deg
+
+        fov = qpd_fov_deg(QPDGeometry.from_scene(desc))
+    else:
+        from sunsim.sensors.scoring import default_fov_deg
+
+        fov = default_fov_deg(desc)
+    n = math.floor(min(fov, MAX_ANGLE_DEG) / step_deg + 1e-9)
+    return np.arange(-n, n + 1) * step_deg
+
+
+def from_grid(desc: SensorDescription, step_deg: float) -> FrameCases:
+    """Every (α, β) of a square grid at ``step_deg`` over the design's FOV, α slowest."""
+    axis = grid_axis_deg(desc, step_deg)
+    a, b = np.meshgrid(axis, axis, indexing="ij")
+    return _simple(desc, sun_vector_deg(a.ravel(), b.ravel()),
+                    {"source": f"grid of {axis.size} x {axis.size} directions, step "
+                               f"{step_deg:g} deg, |alpha|, |beta| <= {axis[-1]:g} deg"})
+
+
+def from_file(desc: SensorDescription, path: Path) -> FrameCases:
+    """A CSV file with a header row (``alpha_deg,beta_deg`` or ``x,y,z``), or a TOML file with
+    ``alpha_deg = [...]`` and ``beta_deg = [...]`` or ``vectors = [[x, y, z], ...]``."""
+    option = "--directions"
+    if not path.is_file():
+        raise SunsimInputError(f"no such file: {path}", field=option)
+    columns: dict[str, list] = {}
+    try:
+        if path.suffix.lower() == ".toml":
+            import tomllib
+
+            data = tomllib.loads(path.read_text(encoding="utf-8"))
+            if "vectors" in data:
+                v = np.asarray(data["vectors"], float)
+                columns = {"x": v[:, 0], "y": v[:, 1], "z": v[:, 2]} if v.ndim == 2 and \
+                    v.shape[1] == 3 else {}
+            else:
+                columns = {k: data[k] for k in ("alpha_deg", "beta_deg") if k in data}
+        else:
+            with path.open(newline="", encoding="utf-8") as handle:
+                rows = list(csv.DictReader(handle))
+            columns = {k.strip(): [float(r[k]) for r in rows] for k in (rows[0] if rows else {})}
+    except (ValueError, TypeError, KeyError, IndexError) as exc:
+        raise SunsimInputError(f"cannot read directions: {exc}", field=option) from None
+    except Exception as exc:  # a TOML syntax error names its line
+        raise SunsimInputError(f"cannot read directions: {exc}", field=option) from None
+    attrs = {"source": f"directions file {path.name}"}
+    if {"x", "y", "z"} <= columns.keys():
+        v = np.column_stack([np.asarray(columns[k], float) for k in "xyz"])
+        norm = np.linalg.norm(v, axis=-1, keepdims=True)
+        if v.size == 0 or not np.all(np.isfinite(v)) or np.any(norm == 0):
+            raise SunsimInputError("vectors must be finite and non-zero", field=option)
+        return _simple(desc, v / norm, attrs)
+    if {"alpha_deg", "beta_deg"} <= columns.keys():
+        a, b = (np.asarray(columns[k], float) for k in ("alpha_deg", "beta_deg"))
+        if a.size == 0 or a.size != b.size:
+            raise SunsimInputError("alpha_deg and beta_deg need the same, non-zero length",
+                                   field=option)
+        _check_angles(np.concatenate([a, b]), option)
+        return _simple(desc, sun_vector_deg(a, b), attrs)
+    raise SunsimInputError("expected columns alpha_deg,beta_deg or x,y,z (CSV header), or "
+                           "alpha_deg/beta_deg or vectors (TOML)", field=option)
+
+
+# ---------------------------------------------------------------------- missions
+def from_mission(source: str, sensor: str | None, steps: int | None,
+                 scene: str | None = None) -> tuple[SensorDescription, FrameCases]:
+    """The selected sensors' steps of a mission (a preset name or a TOML file): the scene and
+    one case per (step, sensor), step slowest. Sensors rendered together must share a scene."""
+    from sunsim.description.loading import dumps
+    from sunsim.description.mission import load_mission, parse_mission
+    from sunsim.experiments import mission_frames as mf
+    from sunsim.experiments.mission import plan_mission
+    from sunsim.physics.albedo_map import OrientedAlbedoMap
+    from sunsim.physics.eclipse import Occulter
+    from sunsim.physics.orbit import distance_au
+    from sunsim.transport.tracer import Case
+
+    m, base = load_mission(source)
+    data = m.model_dump(mode="json", exclude_none=True)
+    data["render"]["output"] = "power"  # only the geometry is planned here, for any kind
+    if steps is not None:
+        data.pop("orbits", None)
+        data["duration_s"] = steps * m.step_s
+    m = parse_mission(data)
+    names = [s.name for s in m.sensors]
+    if sensor is not None and sensor not in names:
+        raise SunsimInputError(f"no sensor '{sensor}' in mission {m.name}; sensors: "
+                               f"{', '.join(names)}", field="--sensor")
+    plan = plan_mission(m, base)
+    chosen = [names.index(sensor)] if sensor is not None else list(range(len(names)))
+    scenes = {dumps(plan.scenes[k]) for k in chosen}
+    if len(scenes) > 1:
+        raise SunsimInputError("the mission's sensors use different scenes; pick one with "
+                               f"--sensor ({', '.join(names)})", field="--sensor")
+    desc = plan.scenes[chosen[0]]
+    if scene is not None and dumps(desc) != dumps(_load_scene(scene)):
+        raise SunsimInputError(f"the mission's sensors use scene '{desc.name}', not '{scene}'; "
+                               "leave SCENE out with --mission", field="SCENE")
+    g = plan.geometry
+    n_steps = g.t_s.size
+    step_idx = np.repeat(np.arange(n_steps), len(chosen))
+    sensor_idx = np.tile(np.asarray(chosen), n_steps)
+    alt_bin = mf.altitude_bins(g.altitude_km, m.render.albedo_altitude_step_km)
+    scale_step = mf.irradiance_scale(distance_au(g.sun.sun_distance_km), plan.reference_au)
+    to_fixed = {k: g.sensor_to_earth_fixed(k) for k in chosen}
+    cases = []
+    for i, k in zip(step_idx, sensor_idx, strict=True):
+        amap = None
+        if plan.albedo_map is not None:
+            month = m.environment.albedo_month or (
+                g.epoch + timedelta(seconds=float(g.t_s[i]))).month
+            amap = OrientedAlbedoMap(plan.albedo_map.layer(month), to_fixed[k][i])
+        nadir = tuple(float(c) for c in g.nadir_sensor[i, k])
+        cases.append(Case(tuple(float(c) for c in g.sun_sensor[i, k]), nadir,
+                          occulter=Occulter(nadir, float(g.sun.earth_radius_rad[i])),
+                          albedo_map=amap))
+    groups = []
+    for alt in np.unique(alt_bin):
+        rows = np.flatnonzero(alt_bin[step_idx] == alt)
+        groups.append((mf.scene_at(desc, float(alt), m.environment.albedo, plan.reference_au),
+                       rows, [cases[r] for r in rows]))
+    epoch = np.datetime64(g.epoch.replace(tzinfo=None), "ns")
+    times = epoch + (g.t_s[step_idx] * 1e9).astype("timedelta64[ns]")
+    f1 = ("frame",)
+    variables = {
+        "time": (f1, times, {"long_name": "time of the mission step (UTC)"}),
+        "t_s": (f1, g.t_s[step_idx], {"units": "s", "long_name": "time since the mission "
+                                                                 "epoch"}),
+        "step": (f1, step_idx.astype(np.int32), {"units": "1", "long_name": "mission step "
+                                                                           "index"}),
+        "sensor": (f1, np.asarray([names[k] for k in sensor_idx]),
+                   {"long_name": "mission sensor the frame belongs to"}),
+        "eclipse_fraction": (f1, 1.0 - g.visible[step_idx], {
+            "units": "1", "long_name": "limb-darkened fraction of the solar flux hidden by the "
+                                       "Earth"}),
+        "nadir_vector": (("frame", "xyz"), g.nadir_sensor[step_idx, sensor_idx], {
+            "units": "1", "long_name": "true unit vector to the Earth's centre, sensor frame"}),
+        "altitude": (f1, g.altitude_km[step_idx], {"units": "km", "long_name": "altitude over "
+                                                   "the 6371 km sphere"}),
+        "sun_distance": (f1, distance_au(g.sun.sun_distance_km[step_idx]),
+                         {"units": "au", "long_name": "Sun-spacecraft distance"}),
+    }
+    attrs = {"source": f"mission {m.name}: {n_steps} steps of {m.step_s:g} s, sensors "
+                       f"{', '.join(names[k] for k in chosen)}",
+             "mission": m.name, "mission_json": m.model_dump_json(),
+             "mission_settings_key": plan.key, "epoch": g.epoch.isoformat(),
+             "rendered_sun_distance_au": plan.reference_au,
+             "albedo": (plan.albedo_map.name if plan.albedo_map is not None
+                        else f"uniform {m.environment.albedo:g}")}
+    return desc, FrameCases(g.sun_sensor[step_idx, sensor_idx], groups, scale_step[step_idx],
+                            variables, attrs, geometric_only=True)
+
+
+def mission_budget(source: str) -> tuple[int, int]:
+    """The mission file's (rays, albedo_rays) per step: the defaults of a mission source."""
+    from sunsim.description.mission import load_mission
+
+    m, _ = load_mission(source)
+    return m.render.rays, m.render.albedo_rays
+
+
+def _load_scene(scene: str) -> SensorDescription:
+    from sunsim.description.loading import load
+
+    return load(scene)

@@ -1,0 +1,81 @@
+"""``sunsim frames``: help, bad input (exit 2, one line naming the option, nothing written),
+a dry run that writes nothing, and a small run that writes the netCDF, summary and preview."""
+
+import pytest
+import xarray as xr
+
+from sunsim.cli import main
+
+
+def _run(argv, capsys):
+    try:
+        main(argv)
+        code = 0
+    except SystemExit as exc:
+        code = exc.code
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def test_help_lists_every_source_and_option(capsys):
+    code, out, _ = _run(["frames", "--help"], capsys)
+    assert code == 0
+    for option in ("--alpha", "--beta", "--grid", "--directions", "--mission", "--sensor",
+                   "--steps", "--rays", "--albedo-rays", "--seed", "--repeats", "--exposure-ms",
+                   "--optics", "--expected", "--exr", "--output", "--dry-run"):
+        assert option in out
+
+
+@pytest.mark.parametrize(("argv", "field"), [
+    (["suparco-dss", "--grid", "10", "--alpha", "3"], "--grid"),
+    (["suparco-dss", "--alpha", "95"], "--alpha"),
+    (["suparco-dss", "--alpha", "3", "--beta", "-89.5"], "--beta"),
+    (["suparco-dss", "--alpha", "1,2,3", "--beta", "1,2"], "--beta"),
+    (["suparco-dss", "--alpha", "x"], "--alpha"),
+    (["suparco-dss", "--grid", "0"], "--grid"),
+    (["suparco-dss"], "--alpha"),
+    (["--alpha", "3"], "SCENE"),
+    (["suparco-dss", "--alpha", "3", "--sensor", "zenith"], "--sensor"),
+    (["--mission", "suparco-three-dss", "--sensor", "nosuch"], "--sensor"),
+    (["--mission", "suparco-three-dss", "--optics", "wave"], "--optics"),
+    (["suparco-dss", "--alpha", "3", "--optics", "fresnel"], "--optics"),
+    (["suparco-dss", "--directions", "no-such.csv"], "--directions"),
+])
+def test_bad_input_exits_2_naming_the_option_and_writes_nothing(argv, field, tmp_path,
+                                                                monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    code, _, err = _run(["frames", *argv], capsys)
+    assert code == 2
+    assert len(err.strip().splitlines()) == 1
+    assert field in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_dry_run_writes_nothing(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    code, out, _ = _run(["frames", "suparco-dss", "--grid", "10", "--dry-run"], capsys)
+    assert code == 0
+    assert "81 frames" in out
+    assert "sun rays" in out
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_directions_file_run_writes_netcdf_summary_preview_and_exr(tmp_path, capsys):
+    csv = tmp_path / "dirs.csv"
+    csv.write_text("alpha_deg,beta_deg\n0,0\n10,-5\n")
+    out = tmp_path / "f.nc"
+    code, _, err = _run(["frames", "chum-dss", "--directions", str(csv), "--rays", "1000",
+                         "--repeats", "2", "--exr", "-o", str(out)], capsys)
+    assert code == 0, err
+    ds = xr.load_dataset(out)
+    assert ds.sizes["frame"] == 2
+    assert ds.sizes["repeat"] == 2
+    for name in list(ds.data_vars) + list(ds.coords):
+        if ds[name].dtype.kind in "fiu" and name not in ("frame", "repeat") \
+                and not name.startswith(("pixel_", "saturated", "lit", "valid", "dark")):
+            assert "units" in ds[name].attrs, name
+        assert "long_name" in ds[name].attrs or name in ds.coords, name
+    assert (tmp_path / "f.md").read_text().count("dn_alpha") >= 1
+    assert (tmp_path / "f.png").stat().st_size > 10_000
+    assert sorted(p.name for p in (tmp_path / "f-exr").iterdir()) == ["frame_00000.exr",
+                                                                       "frame_00001.exr"]
