@@ -164,26 +164,37 @@ def _top_view(ax, desc, parts) -> None:
 
     sx, sy = desc.mask.size
     ax.add_patch(Rectangle((-sx / 2, -sy / 2), sx, sy, fc="#dddddd", ec="k", lw=0.5))
+    # Short tags on the drawing and the full descriptions listed under it: the parts of a sensor
+    # cross and sit millimetres apart, so labels written beside them overlap.
+    tag_box = {"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.85}
+    legend = []
     for k, op in enumerate(desc.mask.openings):
         if op.kind == "slit":
             ax.add_patch(Polygon(op.corners(), fc="white", ec="k", lw=0.8))
-            text = f"slit {k}: {op.width * 1e3:.3g} µm × {op.length:g} mm"
+            legend.append(f"S{k}: slit, {op.width * 1e3:.3g} µm × {op.length:g} mm")
+            anchor = np.asarray(op.corners())[np.argmax(np.asarray(op.corners())[:, 1]
+                                                        + 1e-3 * np.asarray(op.corners())[:, 0])]
         else:
             ax.add_patch(Circle(op.center, op.diameter / 2, fc="white", ec="k", lw=0.8))
-            text = f"pinhole {k}: ⌀ {op.diameter * 1e3:.4g} µm"
-        ax.annotate(text, op.center, xytext=(5, 5), textcoords="offset points", fontsize=7)
+            legend.append(f"S{k}: pinhole, ⌀ {op.diameter * 1e3:.4g} µm")
+            anchor = np.asarray(op.center)
+        ax.annotate(f"S{k}", anchor, xytext=(3, 3), textcoords="offset points", fontsize=7,
+                    bbox=tag_box)
     for part in parts:
         if part.role == "detector":
             xy = part.mesh.vertices[[0, 1, 2, 3, 0], :2]
             ax.fill(xy[:, 0], xy[:, 1], fc=ROLE_COLOURS["detector"], alpha=0.8)
             det = desc.detector[part.index]
-            ax.annotate(f"{det.label}: {det.cols} × {det.rows} px, "
-                        f"{det.pitch_x * 1e3:.4g} µm", (xy[:4, 0].mean(), xy[:4, 1].min()),
-                        fontsize=7, xytext=(0, -3), textcoords="offset points", ha="center",
-                        va="top")
+            legend.append(f"{det.label}: detector, {det.cols} × {det.rows} px of "
+                          f"{det.pitch_x * 1e3:.4g} µm")
+            ax.annotate(det.label, (xy[:4, 0].min(), xy[:4, 1].min()), xytext=(-2, -3),
+                        textcoords="offset points", fontsize=7, ha="right", va="top",
+                        color="#8a6d00", bbox=tag_box)
     ax.set(xlim=(-sx / 2, sx / 2), ylim=(-sy / 2, sy / 2), aspect="equal",
            xlabel="x (mm)", ylabel="y (mm)")
     ax.set_title("top view: openings (white) over detectors (gold)", fontsize=9)
+    ax.text(1.04, 1.0, "\n".join(legend), transform=ax.transAxes, fontsize=7, va="top",
+            ha="left")
 
 
 def _opening_detail(ax, desc) -> None:
