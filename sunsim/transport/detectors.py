@@ -3,7 +3,10 @@
 Connection (next-event estimation towards the detectors) is what keeps stray light smooth:
 every diffuse or glossy scattering vertex sends its flux straight to a uniformly sampled point
 of each detector, instead of waiting for the random walk to land on a 0.1 mm-high pixel row.
-Any glass on the way counts as an occluder; the random walk carries those paths instead.
+Any glass on the way counts as an occluder; the random walk carries those paths instead. A
+path's own next hit on a detector it was connected to is counted too: both estimates carry their
+multiple-importance weight (:func:`power_heuristic`), from the connection's solid-angle pdf
+(:meth:`DetectorGrids.solid_angle_pdf`) and the BSDF's sampling pdf.
 
 :class:`Accumulator` bins the deposits by a :class:`~sunsim.transport.tally.TallyLayout`: one
 bin per pixel, or row sums, column sums and a window (image sensors).
@@ -55,6 +58,9 @@ class DetectorGrids:
         self.to_world = [d.to_world() for d in desc.detector]
         self.to_local = [np.linalg.inv(m) for m in self.to_world]
         self.materials = [desc.material(d.material) for d in desc.detector]
+        #: Sampled area (mm²) of each detector's grid, for the connection pdf.
+        self.areas_mm2 = mi.Float(np.array([d.size[0] * d.size[1] for d in desc.detector],
+                                           np.float32))
 
     def from_local(self, k: int, lx, ly):
         """(:class:`PixelHit`, on an active area) of local point (lx, ly) mm on detector k."""
@@ -86,9 +92,10 @@ class DetectorGrids:
 
     def connection(self, si, k: int, u):
         """A uniformly sampled point of detector ``k``'s whole grid (area A, mm²) seen from
-        ``si``: ``(direction, geometry, PixelHit, on_active, q)`` where ``geometry`` =
+        ``si``: ``(direction, geometry, PixelHit, on_active, q, pdf)`` where ``geometry`` =
         cos θ_det / d² · A · absorptance (1/sr·… so that f·cos θ_o · geometry is the fraction of
-        the vertex's flux absorbed there); zero when the point faces away."""
+        the vertex's flux absorbed there), zero when the point faces away, and ``pdf`` the
+        direction's density in solid angle (1/sr)."""
         det = self.desc.detector[k]
         w, h = det.size
         lx, ly = (u.x - 0.5) * w, (u.y - 0.5) * h
@@ -104,7 +111,22 @@ class DetectorGrids:
         hit, on = self.from_local(k, lx, ly)
         geometry = dr.select(cos_det > 0.0, cos_det / dist2 * (w * h)
                              * absorptance(self.materials[k], cos_det), 0.0)
-        return wo, geometry, hit, on & (cos_det > 0.0), q
+        pdf = dist2 / (dr.maximum(cos_det, 1e-12) * (w * h))
+        return wo, geometry, hit, on & (cos_det > 0.0), q, pdf
+
+    def solid_angle_pdf(self, si, part, is_det):
+        """The density (1/sr) with which :meth:`connection` from the previous vertex would have
+        picked the direction of ``si`` (a detector hit from the front, ``part`` its index)."""
+        area = dr.gather(mi.Float, self.areas_mm2, part, is_det)
+        cos_det = dr.maximum(mi.Frame3f.cos_theta(si.wi), 1e-12)
+        return dr.square(si.t) / (cos_det * area)
+
+
+def power_heuristic(pdf_this, pdf_other):
+    """MIS weight (power 2) of the technique with density ``pdf_this``; 1 where the other
+    cannot sample the path. In ratio form: squares of pdfs of ~10⁵ stay finite in Float32."""
+    ratio = pdf_other / dr.maximum(pdf_this, 1e-30)
+    return dr.select(pdf_this > 0.0, 1.0 / (1.0 + ratio * ratio), 0.0)
 
 
 class Accumulator:

@@ -30,10 +30,12 @@ class RenderSettings(Settings):
          - random seed: the same seed gives the same bits
          - 0
        * - ``max_depth``
-         - surface interactions per ray (1: no stray bounces after the first hit)
+         - surface interactions per ray (1: no stray bounces after the first hit; a window
+           filter's two faces on the way in count)
          - 8
        * - ``rr_depth``
-         - interaction from which Russian roulette may end a path
+         - interaction from which Russian roulette may end a path (a window filter's two
+           faces on the way in not counted)
          - 3
        * - ``margin_mm``
          - growth of the openings' launch footprints (mm)
@@ -55,6 +57,14 @@ class RenderSettings(Settings):
        * - ``window_px``
          - side of the marginal tally's full-resolution window (px)
          - 64
+       * - ``slab_launch``
+         - start rays at the mask plane with a window filter's closed-form transmittance
+           (:mod:`sunsim.transport.slab`); ``False`` traces them through the glass
+         - ``True``
+       * - ``mis``
+         - weigh detector connections and BSDF-sampled detector hits by multiple importance
+           sampling; ``False``: connections only (a connected path's own next hit is skipped)
+         - ``True``
     """
 
     rays: Annotated[int, Field(ge=0)] = 100_000
@@ -68,3 +78,5 @@ class RenderSettings(Settings):
     components: tuple[str, ...] = COMPONENTS
     tally: Literal["pixels", "marginals"] = "pixels"
     window_px: Annotated[int, Field(ge=1)] = DEFAULT_WINDOW_PX
+    slab_launch: bool = True
+    mis: bool = True

@@ -1,10 +1,12 @@
 """Dr.Jit samplers for the sources and for ray launch through the sensor's openings.
 
-Rays start on a launch plane above every part. Each ray picks an opening, a point on the mask's
-top plane inside that opening's footprint (grown by a margin), and a direction from the Sun's
-limb-darkened disk or the Earth's disk. The launch point is that mask point traced back along the
-direction through the plane-parallel glass above the mask, so a ray whose path is not scattered
-arrives exactly where it was aimed. Weights carry flux in watts.
+Each ray picks an opening, a point on the mask's top plane inside that opening's footprint
+(grown by a margin, :func:`launch_point`), and a direction from the Sun's limb-darkened disk or
+the Earth's disk. A traced ray starts on a launch plane above every part, at that mask point
+traced back along the direction through the plane-parallel glass above the mask
+(:func:`back_trace`), so a ray whose path is not scattered arrives exactly where it was aimed;
+under a window filter the tracer starts it at the mask plane instead (:mod:`.slab`). Weights
+carry flux in watts.
 
 What each case's sources need beyond the sun and nadir vectors, :class:`CaseSources` gathers per
 ray: the occulting disk in front of the Sun (an eclipse is an explicit input, not logic inside
@@ -15,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -74,8 +77,9 @@ def sun_inverse_cdf(sun: SunModel) -> np.ndarray:
     return np.interp(u, cdf, r)
 
 
-def lerp_table(table, u):
-    """Linear interpolation of a uniformly tabulated function on [0, 1] (Dr.Jit arrays)."""
+def lerp_table(table, u, active=True):
+    """Linear interpolation of a uniformly tabulated function on [0, 1] (Dr.Jit arrays); the
+    look-ups load nothing on lanes where ``active`` is false."""
     mi = mitsuba_module()
     import drjit as dr
 
@@ -83,7 +87,8 @@ def lerp_table(table, u):
     x = dr.clip(u, 0.0, 1.0) * (n - 1)
     i = mi.UInt32(dr.minimum(dr.floor(x), n - 2))
     f = x - mi.Float(i)
-    return dr.lerp(dr.gather(mi.Float, table, i), dr.gather(mi.Float, table, i + 1), f)
+    return dr.lerp(dr.gather(mi.Float, table, i, active),
+                   dr.gather(mi.Float, table, i + 1, active), f)
 
 
 def sample_disk_direction(centre, radius_table, u1, u2):
@@ -257,17 +262,17 @@ def aim_targets(desc: SensorDescription, corners: list[np.ndarray]) -> list[tupl
             for det, c in zip(desc.detector, corners, strict=True)]
 
 
-def launch_origin(region: LaunchRegion, targets: list[tuple[int, np.ndarray]], z_mask: float,
-                  z_launch: float, glass_mm: float, n_glass: float, toward_source, u_pick, u_a,
-                  u_b, *, aim_fraction: float = 0.8, aim_margin_mm: float = 0.05):
-    """Pick a mask-plane point inside an opening and trace it back to the launch plane.
+def launch_point(region: LaunchRegion, targets: list[tuple[int, np.ndarray]], z_mask: float,
+                 toward_source, u_pick, u_a, u_b, *, aim_fraction: float = 0.8,
+                 aim_margin_mm: float = 0.05):
+    """Pick a mask-plane point inside an opening: ``(x, y, area_factor)`` (mm, mm, mm²).
 
     A one-sample mixture of strategies keeps the estimator unbiased: with probability
     ``1 − aim_fraction`` a point uniform over a grown opening (chosen by area); otherwise, for an
     (opening, detector) pair of ``targets`` chosen uniformly, a point uniform over the part of
     the opening that projects onto that detector's world corners along the ray's direction (the
-    uniform opening stands in where that part is empty). Returns
-    ``(origin, area_factor)`` with ``area_factor = 1/pdf`` (mm²) of the mask-plane point.
+    uniform opening stands in where that part is empty). ``area_factor = 1/pdf`` (mm²) of the
+    mask-plane point.
     """
     mi = mitsuba_module()
     import drjit as dr
@@ -316,16 +321,41 @@ def launch_origin(region: LaunchRegion, targets: list[tuple[int, np.ndarray]], z
         du, dv = local[jk[0]]
         inside = ok & (du >= u0) & (du <= u1) & (dv >= v0) & (dv <= v1)
         pdf += dr.select(inside, p_pair / dr.maximum((u1 - u0) * (v1 - v0), 1e-30), 0.0)
-    area_factor = dr.select(pdf > 0.0, 1.0 / pdf, 0.0)
-    # Back-trace through the slab: the horizontal run per unit height is tan θ in air and
-    # tan θ_t in the glass.
+    return x, y, dr.select(pdf > 0.0, 1.0 / pdf, 0.0)
+
+
+class SlabCrossing(NamedTuple):
+    """A sun ray's crossing of horizontal plane-parallel glass: unit horizontal direction
+    (``hx``, ``hy``) away from the source, ``tan_air`` (horizontal run per unit height in air)
+    and, inside the glass, ``sin_t``, ``cos_t`` and ``tan_glass`` of the refracted ray."""
+
+    hx: object
+    hy: object
+    tan_air: object
+    sin_t: object
+    cos_t: object
+    tan_glass: object
+
+
+def slab_crossing(toward_source, n_glass: float) -> SlabCrossing:
+    """The :class:`SlabCrossing` of rays arriving along −``toward_source`` (Snell's law)."""
+    import drjit as dr
+
     dz = dr.maximum(toward_source.z, 1e-6)
     horiz = dr.safe_sqrt(1.0 - dz * dz)
-    tan_air = horiz / dz
-    sin_t = horiz / n_glass
-    tan_glass = sin_t / dr.safe_sqrt(1.0 - sin_t * sin_t)
-    run = (z_launch - z_mask - glass_mm) * tan_air + glass_mm * tan_glass
     hx = dr.select(horiz > 0.0, toward_source.x / dr.maximum(horiz, 1e-12), 0.0)
     hy = dr.select(horiz > 0.0, toward_source.y / dr.maximum(horiz, 1e-12), 0.0)
-    origin = mi.Point3f(x + hx * run, y + hy * run, z_launch)
-    return origin, area_factor
+    sin_t = horiz / n_glass
+    cos_t = dr.safe_sqrt(1.0 - sin_t * sin_t)
+    return SlabCrossing(hx, hy, horiz / dz, sin_t, cos_t, sin_t / cos_t)
+
+
+def back_trace(x, y, z_mask: float, z_launch: float, glass_mm: float, n_glass: float,
+               toward_source):
+    """The launch-plane point whose unscattered ray through ``glass_mm`` of plane-parallel
+    glass (index ``n_glass``) above the mask arrives at mask-plane point (x, y)."""
+    mi = mitsuba_module()
+
+    c = slab_crossing(toward_source, n_glass)
+    run = (z_launch - z_mask - glass_mm) * c.tan_air + glass_mm * c.tan_glass
+    return mi.Point3f(x + c.hx * run, y + c.hy * run, z_launch)

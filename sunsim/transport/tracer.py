@@ -11,6 +11,27 @@ sensors) row sums, column sums and a window around the expected spot (:mod:`.tal
 
 Components: 0 = direct sun (unscattered), 1 = Earth albedo (all paths), 2 = stray sun light
 (scattered at least once, Fresnel reflections in the glass included).
+
+How a launch is traced (one ``@dr.syntax`` loop per chunk of rays, compiled once per scene):
+
+- **Launch.** A mask-plane point in an opening (:func:`.sources.launch_point`, partly aimed at
+  the detectors' footprints). Under a window filter the glass is closed-form
+  (:mod:`.slab`): the lane starts just above the mask with the slab's weight, or, with the
+  bottom face's reflectance as probability, inside the glass going up (the ghosts); its two
+  faces count as interactions. Other filters, and lanes whose crossing would leave the slab's
+  faces, start above every part and are traced through the glass.
+- **One BSDF call per lane.** Each lane gathers its material's ``mi.BSDFPtr`` by code and makes
+  one ``sample`` and, per detector, one ``eval_pdf`` call; glass lanes are masked off and go
+  through the s/p Fresnel faces instead (only they load from the Fresnel tables).
+- **Connections with MIS.** A diffuse or glossy vertex sends one shadow ray to a uniform point of
+  each detector's grid; that estimate and the path's own next hit on the detector (BSDF
+  sampled) carry power-heuristic weights (:func:`.detectors.power_heuristic`): neither is
+  skipped, and glossy connections spike far less than alone. Glass occludes connections.
+- **Roulette** from ``rr_depth`` interactions below a window's faces, on the throughput without
+  the glass's deterministic weights.
+
+Measured on LLVM and kept out (no gain): dead-lane compaction (an evaluated, compressed loop:
+20 % slower than the symbolic loop) and per-thread (``Expand``) scatter-adds (equal CPU time).
 """
 
 from __future__ import annotations
@@ -18,6 +39,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -34,9 +56,10 @@ from sunsim.physics.eclipse import Occulter
 from sunsim.physics.filter import FilterModel
 from sunsim.physics.sun import SunModel
 from sunsim.transport import sources
-from sunsim.transport.detectors import Accumulator, DetectorGrids
+from sunsim.transport.detectors import Accumulator, DetectorGrids, power_heuristic
 from sunsim.transport.frame import COMPONENTS
 from sunsim.transport.settings import RenderSettings
+from sunsim.transport.slab import WindowSlab
 from sunsim.transport.tally import TallyLayout, window_origins
 
 FRESNEL_TABLE_SIZE = 2048
@@ -52,6 +75,16 @@ class Case:
     nadir: tuple[float, float, float] | None = None
     occulter: Occulter | None = None
     albedo_map: OrientedAlbedoMap | None = None
+
+
+class LaunchState(NamedTuple):
+    """What a lane starts its walk with: throughput ``beta`` (the closed-form slab's weight) and
+    whether its light has ``scattered`` already (a Fresnel ghost), and its ``depth`` (the surface
+    interactions the closed form stood in for)."""
+
+    beta: object
+    scattered: object
+    depth: object
 
 
 @dataclass
@@ -95,19 +128,24 @@ class LightTracer:
         role, mat, part = self.built.roles.jit_arrays()
         self.role_arr, self.mat_arr, self.part_arr = role, mat, part
         self.sun_radius_table = mi.Float(sources.sun_inverse_cdf(self.sun).astype(np.float32))
+        self.sigma = 0.0
         if self.filter is not None:
             cos_i = np.linspace(0.0, 1.0, FRESNEL_TABLE_SIZE)
             rs, rp = self.filter.face_rs_rp(np.arccos(cos_i))
             self.fresnel_s = mi.Float(np.asarray(rs, np.float32))
             self.fresnel_p = mi.Float(np.asarray(rp, np.float32))
-        # (code, BSDF, connects): glossy and diffuse surfaces send next-event estimates to the
-        # detectors; smooth (delta) ones cannot.
-        self._opaque_bsdfs = [
-            (code, bsdf, self.desc.material(name).kind in ("diffuse", "roughconductor")
-             and self.desc.material(name).reflectance > 0.0)
-            for code, (name, bsdf) in enumerate(
-                zip(self.built.materials, self.built.bsdfs, strict=True))
-            if self.desc.material(name).kind != "dielectric"]
+            self.sigma = (self.filter.optical_density * math.log(10.0)
+                          / self.desc.filter.thickness)
+        self.slab = WindowSlab.of(self.built, self.sigma)
+        self.launch_faces = 2 if self.glass_above > 0.0 else 0
+        # One BSDF call per lane: each lane gathers its material's BSDF pointer by code (the
+        # dielectric's entry is never called: glass lanes are masked off).
+        self.bsdf_ptrs = mi.BSDFPtr(self.built.bsdfs)
+        # Glossy and diffuse surfaces send next-event estimates to the detectors; smooth
+        # (delta) ones cannot, and black ones have nothing to send.
+        self.connects = mi.Bool([
+            self.desc.material(name).kind in ("diffuse", "roughconductor")
+            and self.desc.material(name).reflectance > 0.0 for name in self.built.materials])
 
     def render(self, cases: list[Case], settings: RenderSettings,
                progress: Callable[[int, int], None] | None = None) -> RawTally:
@@ -191,41 +229,66 @@ class LightTracer:
             # The part of the disk behind the case's occulter (the Earth in eclipse) is dark.
             flux_density = e_sun * inputs.sun_visible(case, d_src)
         n_glass = self.filter.refractive_index if self.filter else 1.0
-        origin, area = sources.launch_origin(
-            region, self.targets, self.desc.mask.top_z, self.z_launch, self.glass_above,
-            n_glass, d_src, sampler.next_float32(), sampler.next_float32(),
-            sampler.next_float32(), aim_fraction=settings.aim_fraction)
-        inv_rays = dr.opaque(mi.Float, 1.0 / per_case)
-        weight = flux_density * dr.maximum(d_src.z, 0.0) * area * MM2_TO_M2 * inv_rays
-        ray = mi.Ray3f(origin, -d_src)
-        self._trace(acc, ray, mi.Float(weight), case, sampler, albedo, settings.max_depth,
-                    settings.rr_depth)
-
-    @dr.syntax
-    def _trace(self, acc, ray, weight, case, sampler, albedo: bool,
-               max_depth: int, rr_depth: int):
-        """Trace ``ray`` (flux ``weight`` in W) until absorbed, lost, or past ``max_depth``."""
-        scene = self.built.scene
-        ctx = mi.BSDFContext(mi.TransportMode.Importance)
-        has_filter = self.filter is not None
-        beta = mi.Float(1.0)
-        # Glass absorption is deterministic and common to every path; roulette must ignore it.
-        absorbed_in_glass = mi.Float(1.0)
-        scattered = mi.Bool(False)
+        x, y, area = sources.launch_point(
+            region, self.targets, self.desc.mask.top_z, d_src, sampler.next_float32(),
+            sampler.next_float32(), sampler.next_float32(), aim_fraction=settings.aim_fraction)
+        origin = sources.back_trace(x, y, self.desc.mask.top_z, self.z_launch, self.glass_above,
+                                    n_glass, d_src)
+        direction = -d_src
         # Each path carries one linear polarisation (s or p with respect to the glass faces,
         # which are parallel), so a slab transmits ½Σ(1−R_s,p)²·T_i; opaque surfaces
         # depolarise: the state is drawn again after each of them.
         s_polarised = sampler.next_float32() < 0.5
-        # True while the path's last vertex was connected to the detectors by next-event
-        # estimation (and no glass lies since): its own detector hits are then already counted.
-        connected = mi.Bool(False)
-        depth = mi.UInt32(0)
-        active = mi.Bool(weight > 0.0)
-        sigma = 0.0
-        if self.filter is not None:
-            sigma = self.filter.optical_density * math.log(10.0) / self.desc.filter.thickness
+        u_ghost = sampler.next_float32()
+        start = LaunchState(mi.Float(1.0), mi.Bool(False), mi.UInt32(0))
+        if self.slab is not None and settings.slab_launch:
+            o_slab, d_slab, beta_slab, ghost, valid = self.slab.launch(
+                x, y, d_src, s_polarised, self.fresnel_s, self.fresnel_p, u_ghost)
+            origin = dr.select(valid, o_slab, origin)
+            direction = dr.select(valid, d_slab, direction)
+            # the two window faces the closed form crossed count as interactions, as they
+            # would on the traced walk (max_depth and roulette mean the same either way)
+            start = LaunchState(dr.select(valid, beta_slab, 1.0), valid & ghost,
+                                dr.select(valid, mi.UInt32(2), mi.UInt32(0)))
+        inv_rays = dr.opaque(mi.Float, 1.0 / per_case)
+        weight = flux_density * dr.maximum(d_src.z, 0.0) * area * MM2_TO_M2 * inv_rays
+        ray = mi.Ray3f(origin, direction)
+        self._trace(acc, ray, mi.Float(weight), case, sampler, s_polarised, start, albedo,
+                    settings.max_depth, settings.rr_depth, settings.mis)
+
+    @dr.syntax
+    def _trace(self, acc, ray, weight, case, sampler, s_polarised, start: LaunchState,
+               albedo: bool, max_depth: int, rr_depth: int, mis: bool):
+        """Trace ``ray`` (flux ``weight`` in W) until absorbed, lost, or past ``max_depth``."""
+        scene = self.built.scene
+        ctx = mi.BSDFContext(mi.TransportMode.Importance)
+        has_filter = self.filter is not None
+        n_det = len(self.desc.detector)
+        sigma = self.sigma
         det_role = ROLE_CODES["detector"]
         filt_role = ROLE_CODES["filter"]
+        stray_comp = mi.UInt32(1) if albedo else mi.UInt32(2)
+        # Roulette does not count the window's two faces on the way in: it starts after
+        # rr_depth interactions below them, where a path's throughput first says something.
+        rr_start = rr_depth + self.launch_faces
+        # -- loop state
+        # throughput since the launch (the closed-form slab's weight included)
+        beta = mi.Float(start.beta)
+        # the glass's deterministic weights (absorption, the closed form's face transmittance),
+        # common to every path: roulette must ignore them
+        absorbed_in_glass = mi.Float(start.beta)
+        # scattered at least once (stray), a Fresnel reflection in the glass included
+        scattered = mi.Bool(start.scattered)
+        # the path's polarisation with respect to the glass faces (redrawn at opaque surfaces)
+        s_polarised = mi.Bool(s_polarised)
+        # the last vertex sent next-event estimates to the detectors (no glass since)
+        connected = mi.Bool(False)
+        # solid-angle pdf with which the last vertex's BSDF sampled the current ray
+        bsdf_pdf = mi.Float(0.0)
+        # surface interactions so far
+        depth = mi.UInt32(start.depth)
+        # lanes still tracing (a closed-form crossing may already have used the depth up)
+        active = (weight > 0.0) & (depth < max_depth)
         while active:
             si = scene.ray_intersect(ray, active)
             active &= si.is_valid()
@@ -246,57 +309,63 @@ class LightTracer:
                 absorbed_in_glass[inside_path] *= dr.exp(-sigma * si.t)
                 f_exact, cos_t, _, eta_ti = mi.fresnel(cos_i, self.filter.refractive_index)
                 cos_ext = dr.select(from_inside, dr.abs(cos_t), dr.abs(cos_i))
-                face = dr.select(s_polarised, sources.lerp_table(self.fresnel_s, cos_ext),
-                                 sources.lerp_table(self.fresnel_p, cos_ext))
+                # only glass lanes load from the tables, each from its own polarisation's
+                face = dr.select(
+                    s_polarised,
+                    sources.lerp_table(self.fresnel_s, cos_ext, is_filter & s_polarised),
+                    sources.lerp_table(self.fresnel_p, cos_ext, is_filter & ~s_polarised))
                 refl = dr.select(f_exact >= 1.0, 1.0, face)
                 reflect = sampler.next_float32() < refl
                 wo_f = dr.select(reflect, mi.reflect(si.wi), mi.refract(si.wi, cos_t, eta_ti))
                 wo[is_filter] = wo_f
                 new_beta[is_filter] = beta
                 scattered |= is_filter & reflect
-            # -- opaque surfaces through their own BSDF objects (never si.bsdf())
+            # -- opaque surfaces: one call to the lane's own BSDF (never si.bsdf())
+            opaque = active & ~is_filter
+            bsdf = dr.gather(mi.BSDFPtr, self.bsdf_ptrs, mat, opaque)
             u1 = sampler.next_float32()
             u2 = mi.Point2f(sampler.next_float32(), sampler.next_float32())
-            stray_comp = mi.UInt32(1) if albedo else mi.UInt32(2)
-            connects_here = mi.Bool(False)
-            for code, bsdf, connects in self._opaque_bsdfs:
-                sel = active & ~is_filter & (mat == code)
-                bs, w = bsdf.sample(ctx, si, u1, u2, sel)
-                wo[sel] = bs.wo
-                new_beta[sel] = beta * w[0]
-                if connects:
-                    connects_here |= sel
-            connects_here &= depth + 1 < max_depth
-            # -- next-event estimates: one shadow ray per detector, whatever the material
-            for k in range(len(self.desc.detector)):
+            bs, bs_weight = bsdf.sample(ctx, si, u1, u2, opaque)
+            wo[opaque] = bs.wo
+            new_beta[opaque] = beta * bs_weight[0]
+            connects_here = (opaque & dr.gather(mi.Bool, self.connects, mat, opaque)
+                             & (depth + 1 < max_depth))
+            # -- next-event estimates: one shadow ray per detector, MIS-weighted against the
+            # BSDF sampling the same direction (the path's own next hit, below)
+            for k in range(n_det):
                 u_det = mi.Point2f(sampler.next_float32(), sampler.next_float32())
-                to_det, geometry, hit_k, ok, q = self.grids.connection(si, k, u_det)
+                to_det, geometry, hit_k, ok, q, conn_pdf = self.grids.connection(si, k, u_det)
                 ok &= connects_here
-                local = si.to_local(to_det)
-                f = mi.Float(0.0)
-                for code, bsdf, connects in self._opaque_bsdfs:
-                    if connects:
-                        f += bsdf.eval(ctx, si, local, ok & (mat == code))[0]
-                ok &= f > 0.0
+                f, f_pdf = bsdf.eval_pdf(ctx, si, si.to_local(to_det), ok)
+                ok &= f[0] > 0.0
                 ok &= ~scene.ray_test(si.spawn_ray_to(q), ok)
-                acc.add(stray_comp, case, hit_k, mi.Float64(weight * beta * f * geometry), ok)
+                w_conn = power_heuristic(conn_pdf, f_pdf) if mis else mi.Float(1.0)
+                acc.add(stray_comp, case, hit_k,
+                        mi.Float64(weight * beta * f[0] * geometry * w_conn), ok)
             # -- detection: the absorbed part lands in the pixel under the hit, if active area
             absorbed = dr.maximum(beta - new_beta, 0.0)
             hit, hit_active = self.grids.locate(si.p, part, is_det)
-            # front-side hits only (the grid's normal is its +z); connected paths are counted
-            hit_active &= ~connected & (mi.Frame3f.cos_theta(si.wi) > 0.0)
+            # front-side hits only (the grid's normal is its +z)
+            hit_active &= mi.Frame3f.cos_theta(si.wi) > 0.0
+            if dr.hint(mis, mode="scalar"):
+                w_hit = power_heuristic(bsdf_pdf,
+                                        self.grids.solid_angle_pdf(si, part, hit_active))
+            else:
+                w_hit = mi.Float(0.0)
+            w_hit = dr.select(connected, w_hit, 1.0)
             comp = mi.UInt32(1) if albedo else dr.select(scattered, mi.UInt32(2), mi.UInt32(0))
-            acc.add(comp, case, hit, mi.Float64(weight * absorbed), hit_active)
+            acc.add(comp, case, hit, mi.Float64(weight * absorbed * w_hit), hit_active)
             connected = connects_here
-            s_polarised = dr.select(active & ~is_filter, sampler.next_float32() < 0.5,
-                                    s_polarised)
-            scattered |= active & ~is_filter
+            bsdf_pdf = bs.pdf
+            s_polarised = dr.select(opaque, sampler.next_float32() < 0.5, s_polarised)
+            scattered |= opaque
             beta = new_beta
             depth += 1
             active &= (beta > 0.0) & (depth < max_depth)
-            rr = active & (depth >= rr_depth)
+            rr = active & (depth >= rr_start)
             q = dr.minimum(beta / absorbed_in_glass, 0.95)
             survive = sampler.next_float32() < q
             beta[rr] = dr.select(survive, beta / q, 0.0)
             active &= beta > 0.0
             ray = si.spawn_ray(si.to_world(wo))
+
