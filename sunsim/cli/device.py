@@ -33,7 +33,9 @@ def parse_host_port(text: str) -> tuple[str, int]:
 
 
 def serve(
-    scene: Annotated[str, typer.Argument(help="Preset name or scene TOML file (a slit DSS).")],
+    scene: Annotated[str | None, typer.Argument(
+        help="Preset name or scene TOML file (a slit DSS); with --mission, the mission's "
+        "sensor.")] = None,
     pty: Annotated[bool, typer.Option("--pty", help="Serve on a new pseudo-terminal; prints "
                                       "its path.")] = False,
     tcp: Annotated[str | None, typer.Option(
@@ -42,6 +44,16 @@ def serve(
     scenario: Annotated[Path | None, typer.Option(
         "--scenario", help="Scenario TOML: sun motion, temperature, Earth. Default: the "
         "scene's static Sun.")] = None,
+    mission: Annotated[str | None, typer.Option(
+        "--mission", help="Mission TOML file or preset: serve one of its sensors along the "
+        "orbit (its sun vector, Earth and eclipse at every step).")] = None,
+    sensor: Annotated[str | None, typer.Option(
+        "--sensor", help="With --mission: which of its sensors (default the first).")] = None,
+    speed: Annotated[float, typer.Option(
+        "--speed", help="With --mission: mission seconds per second (1 = real time).")] = 1.0,
+    start: Annotated[float, typer.Option(
+        "--start", metavar="SECONDS", help="With --mission: the mission time (s after its "
+        "epoch) at start-up.")] = 0.0,
     algorithm: Annotated[str, typer.Option(
         "--algorithm", help="Band-centre processing the sensor runs on its frames.")
     ] = DEFAULT_ALGORITHM,
@@ -109,8 +121,17 @@ def serve(
         raise SunsimInputError("must be positive", field="--duration")
     if not pty:
         host, port = parse_host_port(tcp or DEFAULT_TCP)
-    desc = load(scene)
-    scen = load_scenario(scenario) if scenario is not None else Scenario.from_scene(desc)
+    if mission is not None:
+        if scene is not None or scenario is not None:
+            raise SunsimInputError("--mission brings its own sensor and timeline: give no SCENE "
+                                   "and no --scenario", field="--mission")
+        desc, scen, note = mission_scenario(mission, sensor, speed=speed, start_s=start)
+        print(f"sunsim device: {note}", flush=True)
+    else:
+        if scene is None:
+            raise SunsimInputError("give a SCENE, or --mission", field="SCENE")
+        desc = load(scene)
+        scen = load_scenario(scenario) if scenario is not None else Scenario.from_scene(desc)
     if source == "rendered":
         from sunsim.device.rendered import RenderedFrameSource
 
@@ -149,6 +170,50 @@ def serve(
     finally:
         server.close()
     print(f"sunsim device: {server.latency.summary().line()}", flush=True)
+
+
+def mission_scenario(source: str, sensor: str | None, *, speed: float = 1.0,
+                     start_s: float = 0.0):
+    """One sensor of a mission as the device's scene and scenario: the true sun vector and the
+    Earth (nadir, altitude) in that sensor's frame at every mission step, on scenario time
+    ``(t_mission - start_s) / speed``, and a one-line note of what is served.
+
+    The timeline is computed here (the device layer never imports sunsim.experiments); the
+    device slerps between the steps and eclipses the Sun by the Earth's disk itself. The
+    Earth's albedo is the mission's uniform ``environment.albedo`` (the device has no map).
+    """
+    from sunsim.description.mission import load_mission, parse_mission
+    from sunsim.device.scenario import EarthTrack, Scenario
+    from sunsim.experiments.mission import plan_mission
+
+    if not speed > 0:
+        raise SunsimInputError("must be positive", field="--speed")
+    m, base = load_mission(source)
+    names = [s.name for s in m.sensors]
+    if sensor is not None and sensor not in names:
+        raise SunsimInputError(f"no such sensor; the mission has {', '.join(names)}",
+                               field="--sensor")
+    k = names.index(sensor) if sensor is not None else 0
+    data = m.model_dump(mode="json", exclude_none=True)
+    data["render"]["output"] = "geometry"
+    plan = plan_mission(parse_mission(data), base)
+    g = plan.geometry
+    if not 0.0 <= start_s < g.t_s[-1]:
+        raise SunsimInputError(f"must be within the mission, 0..{g.t_s[-1]:g} s", field="--start")
+    t = (g.t_s - start_s) / speed
+    sun = {"kind": "table", "interpolation": "slerp",
+           "points": [{"t_s": float(ti), "vector": [float(c) for c in v]}
+                      for ti, v in zip(t, g.sun_sensor[:, k], strict=True)]}
+    track = EarthTrack.model_validate({"albedo": m.environment.albedo, "points": [
+        {"t_s": float(ti), "nadir": [float(c) for c in v], "altitude_km": float(h)}
+        for ti, v, h in zip(t, g.nadir_sensor[:, k], g.altitude_km, strict=True)]})
+    scen = Scenario.model_validate({"description": f"mission {m.name}, sensor {names[k]}",
+                                    "sun": sun, "earth_track": track.model_dump()})
+    desc = plan.scenes[k].with_updates({"sun.distance_au": plan.reference_au})
+    note = (f"mission {m.name}, sensor {names[k]}: {g.t_s.size} steps of {m.step_s:g} s from "
+            f"t = {start_s:g} s at {speed:g}x real time (albedo uniform "
+            f"{m.environment.albedo:g})")
+    return desc, scen, note
 
 
 def probe(

@@ -15,22 +15,31 @@ mission_app = typer.Typer(help="Missions: sun sensors on a spacecraft along an o
 def run_command(
     mission: Annotated[str, typer.Argument(help="Mission TOML file or mission preset name.")],
     output: Annotated[Path | None, typer.Option(
-        "-o", "--output", help="netCDF file [default: renders/NAME.nc].")] = None,
+        "-o", "--output", help="netCDF file \\[default: renders/NAME.nc].")] = None,
     rays: Annotated[int | None, typer.Option(help="Sun rays per step (overrides the file).",
                                              min=100)] = None,
     albedo_rays: Annotated[int | None, typer.Option(
         help="Earth rays per step (overrides the file; 0 leaves albedo out).", min=0)] = None,
     steps: Annotated[int | None, typer.Option(
         help="Run only the first N steps (a quick look).", min=1)] = None,
+    step_s: Annotated[float | None, typer.Option(
+        "--step-s", help="Time step (s), overrides the file: with --steps, a coarse look at "
+        "a whole orbit (--steps 30 --step-s 200).", min=0.001)] = None,
     render: Annotated[str | None, typer.Option(
         help="'dn' (frames and estimates), 'power' or 'geometry' (overrides the file).")]
     = None,
+    optics: Annotated[str | None, typer.Option(
+        help="Direct light: 'auto' (wave optics where the slit's Fresnel number calls for it), "
+        "'wave' or 'geometric' (overrides the file).")] = None,
     keep_frames: Annotated[bool | None, typer.Option(
         "--keep-frames/--no-keep-frames", help="Store the DN frames (compressed).")] = None,
     workers: Annotated[int | None, typer.Option(
         help="Run blocks on a Dask LocalCluster of this many processes.", min=1)] = None,
     scheduler: Annotated[str | None, typer.Option(
         help="Dask scheduler address (tcp://HOST:PORT).")] = None,
+    dry_run: Annotated[bool, typer.Option(
+        "--dry-run", metavar=" ", help="Print the renders, total rays and estimated time; "
+        "run and write nothing.")] = False,
 ) -> None:
     """Propagate, render and estimate every step; resumable; writes netCDF, plots, summary."""
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
@@ -43,15 +52,21 @@ def run_command(
     m, base = load_mission(mission)
     data = m.model_dump(mode="json", exclude_none=True)
     changes = {"rays": rays, "albedo_rays": albedo_rays, "output": render,
-               "keep_frames": keep_frames}
+               "keep_frames": keep_frames, "optics": optics}
     data["render"].update({k: v for k, v in changes.items() if v is not None})
+    if step_s is not None:
+        data["step_s"] = step_s
     if steps is not None:
         data.pop("orbits", None)
-        data["duration_s"] = steps * m.step_s
+        data["duration_s"] = steps * data["step_s"]
     m = parse_mission(data)
     output = output or Path("renders") / f"{m.name}.nc"
     console = wide_console()
     plan = plan_mission(m, base)
+    if dry_run:
+        for line in dry_run_lines(plan, output):
+            console.print(line)
+        return
     with Progress(TextColumn("mission steps"), BarColumn(), "{task.completed}/{task.total}",
                   TimeRemainingColumn(), console=console) as bar:
         task = bar.add_task("", total=plan.geometry.t_s.size)
@@ -65,6 +80,25 @@ def run_command(
                                 for k, v in row.items()))
     console.print(f"wrote {output}, {summary} and {len(plots)} plots in "
                   f"{output.with_suffix('.plots')}")
+
+
+def dry_run_lines(plan, output: Path) -> list[str]:
+    """What a run of ``plan`` into ``output`` would render, and about how long it takes."""
+    from sunsim.cli.accuracy import estimate_line
+    from sunsim.experiments.mission import block_path
+    from sunsim.experiments.mission_frames import calibration_directions
+
+    m = plan.mission
+    steps = plan.geometry.t_s.size
+    renders = steps * len(m.sensors) if m.render.output != "geometry" else 0
+    cal = calibration_directions(plan)
+    rays = renders * (m.render.rays + m.render.albedo_rays) + cal * m.render.rays
+    done = sum(block_path(plan, output, i).exists() for i in range(len(plan.blocks())))
+    return [f"mission {m.name}: {steps} steps x {len(m.sensors)} sensor(s) = {renders:,} step "
+            f"renders ({m.render.rays:,} sun + {m.render.albedo_rays:,} Earth rays each), "
+            f"{cal:,} bench calibration directions; direct optics {m.render.optics}",
+            f"{done} of {len(plan.blocks())} blocks already on disk under key {plan.key}",
+            estimate_line(renders + cal, rays), "dry run: nothing rendered, nothing written"]
 
 
 @mission_app.command("presets")

@@ -27,6 +27,7 @@ A mission file is TOML::
 
     [render]                          # what each step produces
     output = "dn"                     # "dn" (frames, estimates), "power" or "geometry"
+    optics = "auto"                   # direct light: "auto" (wave where N calls for it) | ...
 
 Frames: the inertial frame is GCRS and the attitude the body-to-inertial rotation
 (sunsim.physics.attitude); quaternions are scalar first (w, x, y, z). A sensor's mounting is the
@@ -173,6 +174,9 @@ class Render(StrictModel):
     """What each step produces, and the ray budget."""
 
     output: Literal["dn", "power", "geometry"] = "dn"
+    # The direct light (sunsim.transport.wave): "auto" takes wave optics where the opening's
+    # Fresnel number calls for it; the bench calibration uses the same optics as the frames.
+    optics: Literal["auto", "wave", "geometric"] = "auto"
     keep_frames: bool = False
     rays: Annotated[int, Field(ge=100)] = 20_000
     albedo_rays: Annotated[int, Field(ge=0)] = 20_000

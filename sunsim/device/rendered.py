@@ -8,7 +8,11 @@ direction and the wanted one (the band law of :func:`sunsim.frame.image_displace
 projected on the array axis), so the band lands where the geometry puts it and only its slowly
 varying shape is interpolated; the albedo component, which does not follow the band, is blended
 as it is. The Sun behind the Earth (:func:`~sunsim.device.source.apparent_sun`) drops the sunlit
-components, or scales and moves them in penumbra. :class:`~sunsim.device.source.ArrayReadout`
+components, or scales and moves them in penumbra. A moving Earth (a scenario's ``earth_track``,
+a mission timeline) cannot be baked into one grid: the grid is then rendered sunlit only, the
+Earth eclipses the Sun at each frame's own nadir, and its albedo comes from the closed form the
+analytic source uses (:class:`~sunsim.device.slit_optics.SlitSkyView`).
+:class:`~sunsim.device.source.ArrayReadout`
 turns power into counts for the commanded exposure and runs the band algorithm, as the firmware
 would.
 """
@@ -20,8 +24,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-from sunsim.description.model import SensorDescription
+from sunsim.description.model import Earth, SensorDescription
 from sunsim.device.scenario import Scenario
+from sunsim.device.slit_optics import SlitSkyView
 from sunsim.device.source import (
     DEFAULT_ALGORITHM,
     CapturedFrame,
@@ -33,6 +38,7 @@ from sunsim.device.source import (
 )
 from sunsim.errors import SunsimInputError
 from sunsim.frame import image_displacement_mm, sun_vector_deg
+from sunsim.physics.earth import EarthModel
 from sunsim.physics.sun import SunModel
 from sunsim.sensors.design import axis_summaries
 from sunsim.transport.frame import COMPONENTS
@@ -73,6 +79,9 @@ class RenderedFrameSource:
         self.grid_tan = np.tan(np.radians(self.grid_deg))
         if scenario.earth is not None:
             desc = desc.with_updates({"earth": scenario.earth.model_dump()})
+        self.sky = None
+        if scenario.earth_track is not None:
+            self.sky = {k: SlitSkyView(desc, i) for k, i in self.index.items()}
         self.desc = desc
         self.scenario = scenario
         self.sun = SunModel.from_scene(desc.sun)
@@ -95,14 +104,20 @@ class RenderedFrameSource:
         self.pitch = {k: d.pitch_x for k, d in dets.items()}
         self.height = {k: desc.mask.height - d.center[2] - d.offset[2] for k, d in dets.items()}
 
-    def power_w(self, s: np.ndarray) -> dict[str, np.ndarray]:
+    def power_w(self, s: np.ndarray, earth: Earth | None = None) -> dict[str, np.ndarray]:
         """Power per pixel (W) of each array ("beta", "alpha") for unit sun vector ``s``,
-        before the electronics."""
+        before the electronics; ``earth`` a moving Earth's place now (default the scenario's
+        fixed one)."""
         s = np.asarray(s, float)
+        earth = earth if earth is not None else self.scenario.earth
         out = {k: np.zeros(p.shape[-1]) for k, p in self.sunlit.items()}
+        if self.sky is not None and earth is not None:
+            radiance = EarthModel.from_scene(earth, s, self.sun.irradiance_w_m2).radiance
+            for k in out:
+                out[k] += self.sky[k].power_w(radiance)
         if s[2] <= MIN_COS_INCIDENCE:
             return out
-        seen, visible = apparent_sun(self.sun, self.scenario.earth, s)
+        seen, visible = apparent_sun(self.sun, earth, s)
         for k in out:
             if visible > 0.0 and seen[2] > MIN_COS_INCIDENCE:
                 out[k] += visible * self._blend(self.sunlit[k], seen, k)
@@ -142,4 +157,5 @@ class RenderedFrameSource:
         """Both arrays integrated for ``exposure_ms`` (ms) at scenario time ``t_s`` (s)."""
         s = self.scenario.sun_vector(t_s)
         seed = frame_seed(t_s, exposure_ms, self.seed) if self.noise else None
-        return read_frame(self.readout, self.power_w(s), s, t_s, exposure_ms, seed)
+        return read_frame(self.readout, self.power_w(s, self.scenario.earth_at(t_s)), s, t_s,
+                          exposure_ms, seed)

@@ -25,6 +25,12 @@ A ``table`` sun lists ``[[sun.points]]`` with ``t_s`` and either ``alpha_deg``/`
 (projected angles, ``tan α = s_x/s_z``, ``tan β = s_y/s_z``) or ``vector``; between points the
 direction moves along the great circle (``interpolation = "slerp"``) or jumps (``"step"``);
 ``repeat = true`` loops the table with period ``t_last - t_first``.
+
+A moving Earth (a mission timeline: ``sunsim serve --mission``) is an ``[earth_track]`` in place
+of ``[earth]``: ``[[earth_track.points]]`` with ``t_s``, ``nadir`` (sensor frame) and
+``altitude_km``, the nadir moving along the great circle between points and the altitude
+linearly, held at the ends; ``albedo`` and ``radius_km`` as in ``[earth]``. The Earth then also
+eclipses the Sun wherever its disk covers it.
 """
 
 from __future__ import annotations
@@ -204,6 +210,46 @@ class Temperature(StrictModel):
         return float(np.interp(t_s, times, values))
 
 
+class EarthPoint(StrictModel):
+    t_s: float
+    nadir: Vec3
+    altitude_km: Annotated[float, Field(gt=0.0)]
+
+    @model_validator(mode="after")
+    def _nonzero(self) -> EarthPoint:
+        if math.hypot(*self.nadir) == 0.0:
+            raise ValueError("nadir must be a non-zero vector")
+        return self
+
+
+class EarthTrack(StrictModel):
+    """The Earth moving through the sensor's view: a time table of nadir and altitude."""
+
+    points: Annotated[list[EarthPoint], Field(min_length=1)]
+    albedo: Annotated[float, Field(ge=0.0, le=1.0)] = 0.3
+    radius_km: Annotated[float, Field(gt=0.0)] = Earth.model_fields["radius_km"].default
+
+    @model_validator(mode="after")
+    def _ordered(self) -> EarthTrack:
+        times = [p.t_s for p in self.points]
+        if any(b <= a for a, b in itertools.pairwise(times)):
+            raise ValueError("points: t_s must increase strictly")
+        return self
+
+    def at(self, t_s: float) -> Earth:
+        """The Earth at scenario time ``t_s``: nadir by slerp, altitude linear, ends held."""
+        times = [p.t_s for p in self.points]
+        i = int(np.clip(np.searchsorted(times, t_s, side="right") - 1, 0, len(times) - 1))
+        j = min(i + 1, len(times) - 1)
+        a, b = self.points[i], self.points[j]
+        f = 0.0 if j == i else float(np.clip((t_s - a.t_s) / (b.t_s - a.t_s), 0.0, 1.0))
+        u, v = (np.asarray(q.nadir, float) / np.linalg.norm(q.nadir) for q in (a, b))
+        nadir = slerp(u, v, f)
+        return Earth(nadir=tuple(float(c) for c in nadir), albedo=self.albedo,
+                     altitude_km=(1.0 - f) * a.altitude_km + f * b.altitude_km,
+                     radius_km=self.radius_km)
+
+
 class Scenario(StrictModel):
     """What the virtual sensor sees and feels over time."""
 
@@ -211,10 +257,25 @@ class Scenario(StrictModel):
     sun: SunMotion = StaticSun()
     temperature: Temperature = Temperature()
     earth: Earth | None = None
+    earth_track: EarthTrack | None = None
+
+    @model_validator(mode="after")
+    def _one_earth(self) -> Scenario:
+        if self.earth is not None and self.earth_track is not None:
+            raise ValueError("give earth (fixed) or earth_track (moving), not both")
+        return self
 
     def sun_vector(self, t_s: float) -> np.ndarray:
         """Unit vector towards the Sun (sensor frame) at scenario time ``t_s`` (s)."""
         return self.sun.at(t_s)
+
+    def earth_at(self, t_s: float) -> Earth | None:
+        """The Earth (sensor frame) at scenario time ``t_s`` (s), or None without one."""
+        return self.earth_track.at(t_s) if self.earth_track is not None else self.earth
+
+    @property
+    def has_earth(self) -> bool:
+        return self.earth is not None or self.earth_track is not None
 
     def temperature_c(self, t_s: float) -> float:
         return self.temperature.at(t_s)

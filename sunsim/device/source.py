@@ -205,7 +205,7 @@ class AnalyticFrameSource:
         self.readout = readouts(desc, self.index, algorithm)
         self.sun = SunModel.from_scene(desc.sun)
         self.sky = None
-        if self.scenario.earth is not None:
+        if self.scenario.has_earth:
             self.sky = {k: SlitSkyView(desc, i, samples=albedo_samples, stride=albedo_stride)
                         for k, i in self.index.items()}
         self.noise, self.seed = noise, seed
@@ -217,22 +217,27 @@ class AnalyticFrameSource:
     def power_w(self, t_s: float) -> tuple[dict[str, np.ndarray], np.ndarray]:
         """Power per pixel (W) of each array ("beta", "alpha") and the sun vector at ``t_s``."""
         s = self.scenario.sun_vector(t_s)
-        key = tuple(np.round(s, 15))
+        earth = self.scenario.earth_at(t_s)
+        key = (tuple(np.round(s, 15)), None if earth is None else earth.model_dump_json())
         hit = self._cache.get(key)
         if hit is not None:
             return hit
-        out = (dict(zip(ARRAYS, self.optics_power_w(s[None, :])[0], strict=True)), s)
+        out = (dict(zip(ARRAYS, self.optics_power_w(s[None, :], [earth])[0], strict=True)), s)
         if len(self._cache) > 64:
             self._cache.clear()
         self._cache[key] = out
         return out
 
-    def optics_power_w(self, suns: np.ndarray) -> np.ndarray:
+    def optics_power_w(self, suns: np.ndarray, earths: list[Earth | None] | None = None
+                       ) -> np.ndarray:
         """Power per pixel (W), shape (n, 2, pixels) in :data:`ARRAYS` order, for unit sun
-        vectors (n, 3); the direct light of all cases in one call per model (the closed form
-        takes both arrays in one)."""
-        earth = self.scenario.earth
-        seen, visible = zip(*(apparent_sun(self.sun, earth, s) for s in suns), strict=True)
+        vectors (n, 3) and the Earth of each (default the scenario's fixed one); the direct
+        light of all cases in one call per model (the closed form takes both arrays in one)."""
+        if earths is None:
+            earths = [self.scenario.earth] * len(suns)
+        seen, visible = zip(*(apparent_sun(self.sun, e, s) for s, e in zip(suns, earths,
+                                                                            strict=True)),
+                            strict=True)
         seen_arr, visible_arr = np.array(seen), np.array(visible)[:, None]
         direct = {} if self.thin is None else self.thin.power_w(seen_arr)
         if self.wave is not None:
@@ -240,8 +245,8 @@ class AnalyticFrameSource:
                 if self.optics[k] == "wave":
                     direct[i] = self.wave.detector_power_w(i, seen_arr)
         power = np.stack([visible_arr * direct[self.index[a]][:, 0] for a in ARRAYS], axis=1)
-        if earth is not None and self.sky is not None:
-            for k, s in enumerate(suns):
+        for k, (s, earth) in enumerate(zip(suns, earths, strict=True)):
+            if earth is not None and self.sky is not None:
                 radiance = EarthModel.from_scene(earth, s, self.sun.irradiance_w_m2).radiance
                 power[k] += [self.sky[a].power_w(radiance) for a in ARRAYS]
         return power
@@ -260,7 +265,8 @@ class AnalyticFrameSource:
             raise SunsimInputError(f"{count} grid frames exceed {MAX_GRID_FRAMES}; use a larger "
                                    f"step", field="grid_step_s")
         times = t0 + np.arange(count) * step_s
-        frames = self.optics_power_w(np.array([self.scenario.sun_vector(float(t)) for t in times]))
+        frames = self.optics_power_w(np.array([self.scenario.sun_vector(float(t)) for t in times]),
+                                     [self.scenario.earth_at(float(t)) for t in times])
         return times, frames, (period or 0.0)
 
     def _interpolated(self, t_s: float) -> dict[str, np.ndarray]:

@@ -4,8 +4,11 @@ Geometry first (sunsim.experiments.mission_geometry), then blocks of ``render.ch
 steps: per sensor one batched render, the electronics and the flight estimate
 (sunsim.experiments.mission_frames). Each finished block is written atomically to
 ``<output>.parts/<key>/chunk_NNNNN.nc``, where ``key`` hashes everything the result depends on
-(the mission, every scene, the albedo map, sunsim's version): a rerun skips the blocks already
-there and never mixes in a block made under other settings. Blocks run in this process, or on
+(the mission, every scene with its CAD files, the albedo map, the sunsim, Mitsuba and Dr.Jit
+versions) by the study store's own rule (:func:`sunsim.experiments.study_store.key_of` of
+:func:`~sunsim.experiments.study_store.provenance` records), so missions and studies share one
+definition of "the same settings": a rerun skips the blocks already there and never mixes in a
+block made under other settings. Blocks run in this process, or on
 Dask (``workers`` or ``scheduler``). The assembled dataset (CF-style units and long names) is
 written atomically too, with a Markdown summary beside it.
 """
@@ -88,17 +91,18 @@ def _builtin(name: str) -> bool:
 
 def settings_key(mission: Mission, scenes: list[SensorDescription],
                  amap: AlbedoMap | None) -> str:
-    """A hash of everything a mission's result depends on."""
-    import sunsim
+    """The key of everything a mission's result depends on: the study store's
+    :func:`~sunsim.experiments.study_store.key_of` over the mission's settings and each scene's
+    :func:`~sunsim.experiments.study_store.provenance` (scene, CAD digests, code versions)."""
+    from sunsim.experiments import study_store
 
-    h = hashlib.sha256()
-    h.update(json.dumps(mission.model_dump(mode="json"), sort_keys=True).encode())
-    for desc in scenes:
-        h.update(dumps(desc).encode())
-    if amap is not None:
-        h.update(np.ascontiguousarray(amap.values).tobytes())
-    h.update(sunsim.__version__.encode())
-    return h.hexdigest()[:16]
+    settings = mission.model_dump(mode="json")
+    record = {"mission": settings,
+              "scenes": [study_store.provenance(d, settings["render"], mission.render.seed)
+                         for d in scenes],
+              "albedo_map_sha256": None if amap is None else hashlib.sha256(
+                  np.ascontiguousarray(amap.values).tobytes()).hexdigest()}
+    return study_store.key_of(record)
 
 
 # ---------------------------------------------------------------------- one block
@@ -131,7 +135,8 @@ def run_block(plan: MissionPlan, cals: list[dict | None], sl: slice) -> xr.Datas
                 desc, f"{plan.key}:{k}:{alt:g}", g.sun_sensor[sl][rows, k],
                 g.nadir_sensor[sl][rows, k], g.sun.earth_radius_rad[sl][rows],
                 to_fixed[rows], grid, rays=m.render.rays, albedo_rays=m.render.albedo_rays,
-                seed=_seed(m.render.seed, sl.start, k), max_depth=m.render.max_depth)
+                seed=_seed(m.render.seed, sl.start, k), max_depth=m.render.max_depth,
+                optics=m.render.optics)
             for label, p in part.items():
                 frames.setdefault(label, np.zeros((3, n, *p.shape[2:])))[:, rows] = p
         for values in frames.values():
@@ -266,14 +271,25 @@ def geometry_dataset(plan: MissionPlan, sl: slice) -> xr.Dataset:
 
 # ---------------------------------------------------------------------- the run
 def calibrations(plan: MissionPlan) -> list[dict | None]:
-    """Each sensor's ``{model: (alpha, beta)}`` calibration (None without estimates)."""
+    """Each sensor's ``{model: (alpha, beta)}`` calibration (None without estimates).
+
+    Sensors of the same scene, calibration and algorithm (the preset's three units) share one:
+    the bench sweep's seed is the mission's, so a second sweep would repeat the first bit for bit.
+    """
     m = plan.mission
     if m.render.output != "dn":
         return [None] * len(m.sensors)
-    return [mf.sensor_calibration(desc, s.calibration, rays=m.render.rays,
-                                  step_deg=m.render.calibration_step_deg, seed=m.render.seed,
-                                  algorithm=s.algorithm, base=plan.base)
-            for s, desc in zip(m.sensors, plan.scenes, strict=True)]
+    done: dict[tuple[str, str, str], dict] = {}
+    out = []
+    for s, desc in zip(m.sensors, plan.scenes, strict=True):
+        key = (dumps(desc), s.calibration, s.algorithm)
+        if key not in done:
+            done[key] = mf.sensor_calibration(
+                desc, s.calibration, rays=m.render.rays, step_deg=m.render.calibration_step_deg,
+                seed=m.render.seed, algorithm=s.algorithm, optics=m.render.optics,
+                base=plan.base)
+        out.append(done[key])
+    return out
 
 
 def run_mission(plan: MissionPlan, output: str | Path, *, workers: int | None = None,
@@ -327,6 +343,11 @@ def _run_dask(plan, cals, blocks, todo, parts, workers, scheduler, done, progres
     return done
 
 
+def block_path(plan: MissionPlan, output: str | Path, i: int) -> Path:
+    """Where block ``i`` of ``plan`` is kept for a run into ``output``."""
+    return _part(Path(output).with_suffix(".parts") / plan.key, i)
+
+
 def _part(parts: Path, i: int) -> Path:
     return parts / f"chunk_{i:05d}.nc"
 
@@ -358,7 +379,7 @@ def dataset_attrs(plan: MissionPlan) -> dict:
         "frames": "inertial GCRS; Earth-fixed ITRS; sensor frames per docs/conventions.md",
         "quaternion_convention": "scalar first (w, x, y, z), body to GCRS",
         "sun_ephemeris": "JPL DE421 via Skyfield (skyfield-data), apparent, with parallax",
-        "direct_optics": "geometric (the tracer's direct light, occulted per step)",
+        "direct_optics": mf.direct_optics(plan),
         "rendered_sun_distance_au": plan.reference_au,
         "albedo": (plan.albedo_map.name if plan.albedo_map is not None
                    else f"uniform {m.environment.albedo:g}"),

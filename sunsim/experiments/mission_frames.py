@@ -1,8 +1,11 @@
 """A mission's sensors along the orbit: rendered frames, digital numbers and the flight estimate.
 
-For each sensor and block of steps: one batched render (sunsim.transport.tracer) of the true
-sun and nadir vectors in the sensor frame, with the Earth as each step's occulter (the eclipsed
-Sun renders as the partial disk it is) and the albedo map turned into the sensor frame; the
+For each sensor and block of steps: one batched render (sunsim.transport.render.Renderer) of
+the true sun and nadir vectors in the sensor frame, with the Earth as each step's occulter (the
+eclipsed Sun renders as the partial disk it is, in the tracer and in wave optics alike) and the
+albedo map turned into the sensor frame. The direct light is by the mission's
+``render.optics`` (default "auto": wave optics where the slit's Fresnel number calls for it,
+as it does for the presets' slits at N ≈ 0.2), and the bench calibration uses the same; the
 power is scaled per step by the Sun's distance, ``(r_ref/r)²``, over the distance the scene was
 rendered at. The electronics make noisy DN; the sensor's band algorithm and calibration give
 the estimated sun vector, as the flight software would.
@@ -29,29 +32,53 @@ from sunsim.sensors.dss.accuracy import calibrate, dss_labels, estimate, profile
 from sunsim.sensors.dss.calibration import ArrayCalibration, load_calibration
 from sunsim.sensors.dss.solve import angle_between
 from sunsim.sensors.scoring import default_fov_deg, sweep_angles_deg
-from sunsim.transport.frame import frame_from_tally
+from sunsim.transport.wave import WaveDirect
 
 _RENDERERS: dict[tuple, object] = {}  # per process: scenes are built once per run and altitude
 
 
-def renderer_for(key: str, desc: SensorDescription):
-    """A geometric-optics renderer of ``desc``, built once per process for ``key``."""
+def renderer_for(key: str, desc: SensorDescription, optics: str):
+    """A renderer of ``desc`` whose direct light is by ``optics`` ("auto", "wave" or
+    "geometric", :mod:`sunsim.transport.wave`), built once per process for ``key``."""
     from sunsim.transport.render import Renderer
 
-    if key not in _RENDERERS:
+    if (key, optics) not in _RENDERERS:
         if len(_RENDERERS) > 16:
             _RENDERERS.clear()
-        # The tracer's direct light honours each case's occulter; the wave-optics direct
-        # model does not know occulters yet, so missions render geometrically.
-        _RENDERERS[key] = Renderer(desc, optics="geometric")
-    return _RENDERERS[key]
+        _RENDERERS[key, optics] = Renderer(desc, optics=optics)
+    return _RENDERERS[key, optics]
 
 
 # ---------------------------------------------------------------------- calibration
+def calibration_directions(plan) -> int:
+    """Sun directions the bench calibrations of a run render (0 without estimates)."""
+    m = plan.mission
+    if m.render.output != "dn":
+        return 0
+    from sunsim.description.loading import dumps
+
+    benches = {(dumps(d), s.algorithm): d for s, d in zip(m.sensors, plan.scenes, strict=True)
+               if s.calibration == "bench"}
+    return sum(2 * sweep_angles_deg(default_fov_deg(d), m.render.calibration_step_deg).size
+               for d in benches.values())
+
+
+def direct_optics(plan) -> str:
+    """The direct-light model of every sensor's arrays, as the run chose them."""
+    chosen = []
+    for s, desc in zip(plan.mission.sensors, plan.scenes, strict=True):
+        methods = WaveDirect(desc, plan.mission.render.optics).methods
+        chosen.append(f"{s.name}: " + ", ".join(
+            f"{d.label} {m}" for d, m in zip(desc.detector, methods, strict=True)))
+    return (f"{plan.mission.render.optics} ({'; '.join(chosen)}); eclipsed steps render the "
+            "occulted disk in either optics")
+
+
 def sensor_calibration(desc: SensorDescription, spec: str, *, rays: int, step_deg: float,
-                       seed: int, algorithm: str, base=None) -> dict:
-    """``{model: (alpha, beta)}`` calibrations: a rendered bench sweep, the nominal law, or a
-    calibration file (sunsim.sensors.dss.calibration)."""
+                       seed: int, algorithm: str, optics: str = "auto", base=None) -> dict:
+    """``{model: (alpha, beta)}`` calibrations: a rendered bench sweep (direct light by
+    ``optics``, as the flight frames), the nominal law, or a calibration file
+    (sunsim.sensors.dss.calibration)."""
     if spec == "nominal":
         cal = nominal_calibration(desc)
         return {"projected": cal, "coupled": tuple(dataclasses.replace(c, model="coupled")
@@ -70,7 +97,7 @@ def sensor_calibration(desc: SensorDescription, spec: str, *, rays: int, step_de
     lab_a, lab_b = dss_labels(desc)
     cal_deg = sweep_angles_deg(default_fov_deg(desc), step_deg)
     zeros = np.zeros_like(cal_deg)
-    renderer = Renderer(desc, optics="geometric")
+    renderer = Renderer(desc, optics=optics)
     labels = [d.label for d in desc.detector]
     pos = []
     for k, suns in enumerate((sun_vector_deg(cal_deg, zeros), sun_vector_deg(zeros, cal_deg))):
@@ -104,23 +131,24 @@ def nominal_calibration(desc: SensorDescription) -> tuple[ArrayCalibration, Arra
 def render_steps(desc: SensorDescription, key: str, sun_s: np.ndarray, nadir_s: np.ndarray,
                  earth_radius_rad: np.ndarray, to_earth_fixed: np.ndarray | None,
                  grid: np.ndarray | None, *, rays: int, albedo_rays: int, seed: int,
-                 max_depth: int) -> dict[str, np.ndarray]:
-    """Power (W) per detector label, (component, step, row, col), for one block of steps."""
-    from sunsim.transport.tracer import Case, RenderSettings
+                 max_depth: int, optics: str = "auto") -> dict[str, np.ndarray]:
+    """Power (W) per detector label, (component, step, row, col), for one block of steps.
 
-    if "occulter" not in {f.name for f in dataclasses.fields(Case)}:
-        raise SunsimInputError("this tracer has no per-case occulter (the tracer change of "
-                               "issue 12 is not applied)", field="sunsim.transport.tracer")
-    renderer = renderer_for(key, desc)
+    Each step is a tracer case with the Earth as its occulter, so both the tracer's direct
+    light and the wave-optics one (:meth:`sunsim.transport.wave.WaveDirect.detector_power_w`)
+    see the partial disk in penumbra.
+    """
+    from sunsim.transport.tracer import Case
+
+    renderer = renderer_for(key, desc, optics)
     cases = []
     for i in range(len(sun_s)):
         amap = None if grid is None else OrientedAlbedoMap(grid, to_earth_fixed[i])
         cases.append(Case(tuple(sun_s[i]), tuple(nadir_s[i]),
                           occulter=Occulter(tuple(nadir_s[i]), float(earth_radius_rad[i])),
                           albedo_map=amap))
-    settings = RenderSettings(rays=rays, albedo_rays=albedo_rays, seed=seed, max_depth=max_depth)
-    tally = renderer.tracer.render(cases, settings)
-    frame = frame_from_tally(renderer.description, tally, cases, settings)
+    frame = renderer.render(cases=cases, rays=rays, albedo_rays=albedo_rays, seed=seed,
+                            max_depth=max_depth)
     return {d.label: d.power_w.astype(np.float64) for d in frame.detectors}
 
 

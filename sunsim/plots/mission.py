@@ -93,14 +93,18 @@ def write_mission_plots(ds: xr.Dataset, folder: str | Path) -> list[Path]:
             sel = ds.sel(sensor=name)
             n = np.asarray(sel["nadir_sensor"].values)
             err = np.asarray(sel["error_albedo_deg"].values)
-            ok = np.isfinite(err)
-            art = ax.scatter(np.degrees(np.arctan2(n[ok, 0], n[ok, 2])),
-                             np.degrees(np.arctan2(n[ok, 1], n[ok, 2])), c=err[ok], s=6,
-                             cmap="viridis")
-            fig.colorbar(art, ax=ax, label="albedo error (deg)")
-            ax.set_xlabel("nadir atan2(x, z) (deg)")
-            ax.set_ylabel("nadir atan2(y, z) (deg)")
-            ax.set_title(name, fontsize=9)
+            # Only where the estimate is meant to be right: the Sun in the field, not eclipsed.
+            ok = (np.isfinite(err) & np.asarray(sel["sun_in_fov"].values, bool)
+                  & (np.asarray(ds["shadow"].values) == 0))
+            off = np.degrees(np.arccos(np.clip(n[:, 2], -1.0, 1.0)))
+            lit = np.asarray(sel["earth_lit_in_fov"].values)
+            art = ax.scatter(off[ok], err[ok], c=lit[ok], s=8, cmap="viridis",
+                             vmin=0.0, vmax=max(float(lit.max()), 0.01))
+            fig.colorbar(art, ax=ax, label="sunlit Earth in the field (sr)")
+            ax.set_xlabel("Earth centre off the boresight (deg)")
+            ax.set_ylabel("albedo-induced error (deg)")
+            seen = " (Earth never in the field)" if not (sel["earth_in_fov"] > 0).any() else ""
+            ax.set_title(f"{name}{seen}", fontsize=9)
         fig.tight_layout()
         paths.append(atomic_figure(fig, folder / "albedo_error_vs_earth.png"))
     return paths

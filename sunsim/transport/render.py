@@ -43,12 +43,14 @@ class Renderer:
                albedo_rays: int = 0, seed: int = 0, max_depth: int = 8,
                margin_mm: float = 0.01, aim_fraction: float = 0.5, chunk_rays: int = 1 << 20,
                progress: Callable[[int, int], None] | None = None, tally: str = "pixels",
-               window_px: int = DEFAULT_WINDOW_PX) -> PowerFrame:
+               window_px: int = DEFAULT_WINDOW_PX, cases: Sequence | None = None) -> PowerFrame:
         """Render cases (sun unit vectors, default the scene's sun) in one batched launch.
 
         ``rays``/``albedo_rays`` are per case; ``albedo_rays > 0`` needs an ``[earth]`` section.
         ``tally="marginals"`` keeps row and column sums and a ``window_px`` window around the
         spot instead of every pixel (image sensors; :mod:`sunsim.transport.tally`).
+        ``cases`` (:class:`sunsim.transport.tracer.Case`, each with its own occulter and albedo
+        map: a mission's steps) replace ``suns`` and ``nadirs``.
         """
         # Mitsuba loads with the tracer, never at CLI start-up.
         from sunsim.transport.sources import case_occulters
@@ -56,9 +58,11 @@ class Renderer:
 
         if suns is None:
             suns = [tuple(self.description.sun.vector())]
-        cases = [Case(tuple(float(c) for c in s / np.linalg.norm(s)),
-                      None if nadirs is None else tuple(float(c) for c in nadirs[i]))
-                 for i, s in enumerate(np.asarray(suns, float))]
+        if cases is None:
+            cases = [Case(tuple(float(c) for c in s / np.linalg.norm(s)),
+                          None if nadirs is None else tuple(float(c) for c in nadirs[i]))
+                     for i, s in enumerate(np.asarray(suns, float))]
+        cases = list(cases)
         check_launch(rays, albedo_rays, len(cases))
         settings = RenderSettings(rays=rays, albedo_rays=albedo_rays, seed=seed,
                                   max_depth=max_depth, margin_mm=margin_mm,

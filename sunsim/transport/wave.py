@@ -43,6 +43,7 @@ from sunsim.transport.spectrum import DEFAULT_SAMPLES, HI_NM, DetectorBand
 OPTICS = ("auto", "wave", "geometric")
 MAX_SLIT_ROWS = 64  # finer 2-D maps of a slit's band stay geometric
 MAX_PINHOLE_CELLS = 4096  # the pinhole engine's largest FFT window per axis
+REACH_MARGIN_MM = 1.0  # beyond the geometric reach of the direct light: dark (_reaches)
 
 
 @dataclass(frozen=True)
@@ -146,13 +147,33 @@ class WaveDirect:
         for k, occ in enumerate(occulters or ()):
             if occ is not None:
                 fractions[k] = self._occulted(suns[k], occ).visible_fraction
-        plain = (fractions >= 1.0) & (suns[:, 2] > 0.0)
+        reaches = self._reaches(i, suns)
+        plain = (fractions >= 1.0) & reaches
         if plain.any():
             out[plain] = self._power(i, suns[plain], self.sun)
-        for k in np.flatnonzero((fractions > 0.0) & (fractions < 1.0) & (suns[:, 2] > 0.0)):
+        for k in np.flatnonzero((fractions > 0.0) & (fractions < 1.0) & reaches):
             out[k] = self._power(i, suns[k:k + 1], self._occulted(suns[k], occulters[k]),
                                  disk="explicit")[0]
         return out
+
+    def _reaches(self, i: int, suns: np.ndarray) -> np.ndarray:
+        """Cases whose direct light can reach detector ``i``: the Sun in front of the mask and
+        no steeper than where every ray through the opening lands beyond the detector, with
+        :data:`REACH_MARGIN_MM` to spare (tens of diffraction widths sqrt(λh)). Beyond it the
+        band is dark, and the wave window, which grows as the incidence steepens, would not fit
+        in memory near grazing incidence (a mission's Sun rises over the mask plane).
+        """
+        desc, det = self.desc, self.desc.detector[i]
+        op = desc.mask.openings[desc.opening_over(det)]
+        opening = math.hypot(op.length / 2, op.width / 2) if isinstance(op, Slit) \
+            else op.diameter / 2
+        w, h = det.size
+        offset = math.dist(op.center, (det.center[0] + det.offset[0],
+                                       det.center[1] + det.offset[1]))
+        reach = offset + opening + math.hypot(w / 2, h / 2) + REACH_MARGIN_MM
+        height = desc.mask.bottom_z - self._detector_z(det)
+        lateral = np.hypot(suns[:, 0], suns[:, 1])
+        return (suns[:, 2] > 0.0) & (lateral * height <= reach * suns[:, 2])
 
     def _occulted(self, s: np.ndarray, occ: Occulter) -> SunModel:
         return SunModel(direction=tuple(s), distance_au=self.sun.distance_au,

@@ -3,7 +3,9 @@
 Rationale / expected behaviour: with the scene's Earth across the Sun's disk the direct band
 must carry the limb-darkened visible fraction of its unocculted power (sunsim.physics.eclipse)
 and its centroid must move by the visible part's centroid (SunModel.visible_centroid_rad)
-projected through the slit, −h·δ/pitch; behind the Earth the band is dark.
+projected through the slit, −h·δ/pitch; behind the Earth the band is dark. Both direct-light
+models must do it: the tracer's (geometric) and wave optics (WaveDirect sums the visible part
+of the disk explicitly), which the preset's slit (Fresnel number ≈ 0.2) gets by default.
 """
 
 import math
@@ -21,14 +23,16 @@ R_SUN = SunModel().angular_radius_rad
 RAYS = 300_000
 
 
-def _render(x_over_r: float | None):
+def _render(x_over_r: float | None, optics: str = "auto"):
     desc = presets.load("suparco-dss")
     nadir = None
     if x_over_r is not None:
         d = RHO + x_over_r * R_SUN
         nadir = (math.sin(d), 0.0, math.cos(d))  # the Earth's limb crosses the disk along x
         desc = desc.with_updates({"earth": {"nadir": list(nadir), "altitude_km": 500.0}})
-    frame = Renderer(desc).render([(0.0, 0.0, 1.0)], rays=RAYS, albedo_rays=0, seed=4)
+    frame = Renderer(desc, optics=optics).render([(0.0, 0.0, 1.0)], rays=RAYS, albedo_rays=0,
+                                                 seed=4)
+    assert frame.optics == (("wave", "wave") if optics == "auto" else (optics, optics))
     det = frame.detector("alpha")
     return det.power_w[0, 0, 0].astype(float), det.stderr_w[0, 0, 0].astype(float), nadir
 
@@ -38,9 +42,11 @@ def _centroid(p: np.ndarray) -> float:
     return float((x * p).sum() / p.sum())
 
 
-def test_partial_disk_power_and_centroid_shift():
-    full, full_err, _ = _render(None)
-    part, part_err, nadir = _render(0.0)
+@pytest.mark.parametrize("optics", ["auto", "geometric"])
+@pytest.mark.parametrize("x_over_r", [0.0, 0.5])
+def test_partial_disk_power_and_centroid_shift(optics, x_over_r):
+    full, full_err, _ = _render(None, optics)
+    part, part_err, nadir = _render(x_over_r, optics)
     sun = SunModel(occulter=Occulter(nadir, RHO))
     ratio = part.sum() / full.sum()
     sigma = ratio * math.hypot(math.sqrt((part_err**2).sum()) / part.sum(),
@@ -52,7 +58,7 @@ def test_partial_disk_power_and_centroid_shift():
     off = sun.visible_centroid_rad()
     delta_x = off[0] * e1[0] + off[1] * e2[0]  # the shift of the light's mean direction in x
     expected = -desc.mask.height * delta_x / det.pitch_x
-    assert abs(expected) > 0.5  # about a pixel: measurable
+    assert abs(expected) > 0.2  # a fraction of a pixel: measurable
     assert _centroid(part) - _centroid(full) == pytest.approx(expected, abs=0.15)
 
 
