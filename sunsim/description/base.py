@@ -20,12 +20,13 @@ Vec2 = tuple[float, float]
 Vec3 = tuple[float, float, float]
 
 
-def _alternatives(annotation: Any) -> list[Any]:
+def annotation_alternatives(annotation: Any) -> list[Any]:
+    """The types an annotation allows: Annotated and Optional/Union unwrapped."""
     origin = typing.get_origin(annotation)
     if origin is Annotated:
-        return _alternatives(typing.get_args(annotation)[0])
+        return annotation_alternatives(typing.get_args(annotation)[0])
     if origin in (typing.Union, types.UnionType):
-        return [a for arg in typing.get_args(annotation) for a in _alternatives(arg)]
+        return [a for arg in typing.get_args(annotation) for a in annotation_alternatives(arg)]
     return [annotation]
 
 
@@ -37,7 +38,7 @@ def type_problem(value: Any, annotation: Any) -> str | None:
     str), through lists, tuples and unions; nested models judge their own fields, and pydantic
     does the rest (ranges, literals, lengths).
     """
-    alts = _alternatives(annotation)
+    alts = annotation_alternatives(annotation)
     problems = []
     for alt in alts:
         problem = _problem(value, alt)

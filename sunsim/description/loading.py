@@ -5,7 +5,6 @@ from __future__ import annotations
 import os
 import stat
 import tomllib
-import types
 import typing
 from difflib import get_close_matches
 from pathlib import Path
@@ -14,6 +13,7 @@ from typing import Any
 import tomli_w
 from pydantic import BaseModel, ValidationError
 
+from sunsim.description.base import annotation_alternatives
 from sunsim.description.model import SensorDescription
 from sunsim.errors import SunsimInputError
 
@@ -176,18 +176,9 @@ def format_path(loc: typing.Sequence[str | int]) -> str:
 
 
 # -------------------------------------------------------------- what the models say a path is
-def _unwrap(annotation: Any) -> list[Any]:
-    """The alternatives of an annotation: Annotated and Optional/Union unwrapped."""
-    origin = typing.get_origin(annotation)
-    if origin is typing.Annotated:
-        return _unwrap(typing.get_args(annotation)[0])
-    if origin in (typing.Union, types.UnionType):
-        return [alt for arg in typing.get_args(annotation) for alt in _unwrap(arg)]
-    return [annotation]
-
-
 def _models_of(spec: Any) -> list[type[BaseModel]]:
-    return [a for a in _unwrap(spec) if isinstance(a, type) and issubclass(a, BaseModel)]
+    return [a for a in annotation_alternatives(spec)
+            if isinstance(a, type) and issubclass(a, BaseModel)]
 
 
 def _field_spec(models: list[type[BaseModel]], key: str) -> Any:
@@ -197,7 +188,7 @@ def _field_spec(models: list[type[BaseModel]], key: str) -> Any:
 
 def _item_spec(spec: Any) -> Any:
     """The element annotation of a list (or tuple) annotation."""
-    for alt in _unwrap(spec):
+    for alt in annotation_alternatives(spec):
         if typing.get_origin(alt) in (list, tuple) and typing.get_args(alt):
             return typing.get_args(alt)[0]
     return None
@@ -205,7 +196,7 @@ def _item_spec(spec: Any) -> Any:
 
 def _value_spec(spec: Any) -> Any:
     """The value annotation of a ``dict[str, X]`` annotation."""
-    for alt in _unwrap(spec):
+    for alt in annotation_alternatives(spec):
         if typing.get_origin(alt) is dict and len(typing.get_args(alt)) == 2:
             return typing.get_args(alt)[1]
     return None

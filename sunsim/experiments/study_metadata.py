@@ -18,12 +18,12 @@ from __future__ import annotations
 
 import json
 import re
-import types
 import typing
 from typing import Any
 
 import xarray as xr
 
+from sunsim.description.base import annotation_alternatives
 from sunsim.errors import SunsimInputError
 
 CONVENTIONS = "CF-1.10"
@@ -102,15 +102,6 @@ def coordinate_names(paths: list[str]) -> dict[str, str]:
     return names
 
 
-def _alternatives(annotation: Any) -> list[Any]:
-    origin = typing.get_origin(annotation)
-    if origin is typing.Annotated:
-        return _alternatives(typing.get_args(annotation)[0])
-    if origin in (typing.Union, types.UnionType):
-        return [a for arg in typing.get_args(annotation) for a in _alternatives(arg)]
-    return [annotation]
-
-
 def _says_mm(annotation: Any, info: Any = None) -> bool:
     """Whether a field is one of the description's mm types (PositiveMM, NonNegativeMM)."""
     if getattr(info, "description", None) == "mm":
@@ -131,11 +122,11 @@ def field_units(path: str) -> str:
     info = None
     for key in parts:
         if isinstance(key, int):
-            items = [typing.get_args(a)[0] for a in _alternatives(spec)
+            items = [typing.get_args(a)[0] for a in annotation_alternatives(spec)
                      if typing.get_origin(a) in (list, tuple) and typing.get_args(a)]
             spec, info = (items[0] if items else None), None
             continue
-        models = [a for a in _alternatives(spec) if isinstance(a, type)
+        models = [a for a in annotation_alternatives(spec) if isinstance(a, type)
                   and issubclass(a, BaseModel) and key in a.model_fields]
         if not models:
             spec = info = None
@@ -148,7 +139,7 @@ def field_units(path: str) -> str:
     for suffix, units in SUFFIX_UNITS:
         if leaf.endswith(suffix):
             return units
-    kinds = {a for a in _alternatives(spec) if isinstance(a, type)}
+    kinds = {a for a in annotation_alternatives(spec) if isinstance(a, type)}
     if kinds and kinds <= {int, float, type(None)} and kinds & {int, float}:
         return "1"
     return ""
