@@ -20,7 +20,7 @@ def output_paths(output: Path, exr: bool) -> dict[str, Path]:
     return paths
 
 
-def _sources(scene, alpha, beta, grid, directions, mission, sensor, steps):
+def _sources(scene, alpha, beta, grid, directions, mission, sensor, steps, step_s):
     """(description, cases) of the one source given; one-line errors naming the option."""
     from sunsim.description.loading import load
     from sunsim.experiments import frames_sources as src
@@ -31,11 +31,11 @@ def _sources(scene, alpha, beta, grid, directions, mission, sensor, steps):
     if len(given) > 1:
         raise SunsimInputError(f"give one source of directions, not {' and '.join(given)}",
                                field=given[1].split("/")[0])
-    for name, value in (("--sensor", sensor), ("--steps", steps)):
+    for name, value in (("--sensor", sensor), ("--steps", steps), ("--step-s", step_s)):
         if value is not None and mission is None:
             raise SunsimInputError("only with --mission", field=name)
     if mission is not None:
-        return src.from_mission(mission, sensor, steps, scene)
+        return src.from_mission(mission, sensor, steps, scene, step_s)
     if scene is None:
         raise SunsimInputError("give a scene (a preset name or a TOML file), or --mission",
                                field="SCENE")
@@ -70,6 +70,10 @@ def frames_command(
         help="With --mission: only this sensor (default: all, if they share a scene).")] = None,
     steps: Annotated[int | None, typer.Option(
         help="With --mission: only the first N steps.", min=1)] = None,
+    step_s: Annotated[float | None, typer.Option(
+        "--step-s", help="With --mission: the time step (s) instead of the file's; with "
+        "--steps, a coarse look at a whole orbit (--steps 40 --step-s 150).", min=0.001)]
+    = None,
     rays: Annotated[int | None, typer.Option(
         help="Sun rays per frame (default 100000; a mission's own).", min=1,
         max=2**32 - 1)] = None,
@@ -83,8 +87,10 @@ def frames_command(
     exposure_ms: Annotated[float | None, typer.Option(
         help="Exposure time (ms) (default: as the scene's electronics say, auto-exposure "
              "included).")] = None,
-    optics: Annotated[str, typer.Option(
-        help="Direct sunlight: auto, wave or geometric (missions render geometric).")] = "auto",
+    optics: Annotated[str | None, typer.Option(
+        help="Direct sunlight: auto (wave optics where the slit's Fresnel number calls for "
+             "it), wave or geometric (default: auto; a mission's own \\[render] optics).")]
+    = None,
     expected: Annotated[bool, typer.Option(
         "--expected", help="Also store the noise-free expected DN of every frame.")] = False,
     exr: Annotated[bool, typer.Option(
@@ -101,25 +107,24 @@ def frames_command(
     from sunsim.atomic import check_all_writable, check_writable, safe_name
     from sunsim.cli.accuracy import estimate_line
     from sunsim.cli.console import staged_progress, wide_console
-    from sunsim.experiments.frames import FramesConfig
+    from sunsim.experiments.frames import FramesConfig, source_optics
     from sunsim.experiments.frames_sources import mission_budget
 
-    if optics not in ("auto", "wave", "geometric"):
+    if optics not in (None, "auto", "wave", "geometric"):
         raise SunsimInputError(f"must be one of auto, wave, geometric, got '{optics}'",
                                field="--optics")
-    if mission is not None and optics == "wave":
-        raise SunsimInputError("mission frames render the direct light geometrically (each "
-                               "step's occulted disk); use auto or geometric", field="--optics")
     if exposure_ms is not None and not 0.0 < exposure_ms <= 1.0e5:
         raise SunsimInputError(f"must lie in (0, 100000] ms, got {exposure_ms:g}",
                                field="--exposure-ms")
     if mission is not None:
         m_rays, m_albedo = mission_budget(mission)
         rays, albedo_rays = rays or m_rays, m_albedo if albedo_rays is None else albedo_rays
+    desc, cases = _sources(scene, alpha, beta, grid, directions, mission, sensor, steps,
+                           step_s)
     cfg = FramesConfig(rays=rays or 100_000, albedo_rays=albedo_rays or 0, seed=seed,
-                       repeats=repeats, exposure_ms=exposure_ms, optics=optics,
+                       repeats=repeats, exposure_ms=exposure_ms,
+                       optics=source_optics(optics, cases),
                        expected=expected)
-    desc, cases = _sources(scene, alpha, beta, grid, directions, mission, sensor, steps)
     name = cases.attrs.get("mission", desc.name) + (f"-{sensor}" if sensor else "")
     output = output or Path("renders/frames") / f"{safe_name(name)}.nc"
     paths = output_paths(output, exr)
@@ -127,7 +132,8 @@ def frames_command(
     albedo = cfg.albedo_rays if (desc.earth is not None or mission) else 0
     if dry_run:
         console.print(f"{desc.name} ({desc.kind}): {cases.n:,} frames × {cfg.repeats} "
-                      f"readout(s); {cases.attrs.get('source', '')}")
+                      f"readout(s); {cases.attrs.get('source', '')}; direct optics "
+                      f"{cfg.optics}")
         console.print(estimate_line(cases.n, cases.n * (cfg.rays + albedo)))
         console.print("would write " + ", ".join(str(p) for p in paths.values()))
         return

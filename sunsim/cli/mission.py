@@ -45,7 +45,7 @@ def run_command(
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
     from sunsim.cli.console import wide_console
-    from sunsim.description.mission import load_mission, parse_mission
+    from sunsim.description.mission import limit_steps, load_mission, parse_mission
     from sunsim.experiments.mission import plan_mission, run_mission
     from sunsim.plots.mission import sensor_rows, write_mission_plots, write_summary
 
@@ -54,12 +54,7 @@ def run_command(
     changes = {"rays": rays, "albedo_rays": albedo_rays, "output": render,
                "keep_frames": keep_frames, "optics": optics}
     data["render"].update({k: v for k, v in changes.items() if v is not None})
-    if step_s is not None:
-        data["step_s"] = step_s
-    if steps is not None:
-        data.pop("orbits", None)
-        data["duration_s"] = steps * data["step_s"]
-    m = parse_mission(data)
+    m = limit_steps(parse_mission(data), steps, step_s)
     output = output or Path("renders") / f"{m.name}.nc"
     console = wide_console()
     plan = plan_mission(m, base)

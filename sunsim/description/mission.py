@@ -265,6 +265,21 @@ def parse_mission(data: dict) -> Mission:
         raise SunsimInputError(f"unknown key; {hint}", field=where) from None
 
 
+def limit_steps(mission: Mission, steps: int | None, step_s: float | None = None) -> Mission:
+    """``mission`` at the time step ``step_s`` (s; None: its own) and cut to its first
+    ``steps`` steps (None: its whole duration): the CLIs' quick looks (``--steps 30 --step-s
+    200`` spans an orbit coarsely)."""
+    if step_s is not None:  # validated first: a bad step names itself, not the duration
+        mission = parse_mission({**mission.model_dump(mode="json", exclude_none=True),
+                                 "step_s": step_s})
+    if steps is None:
+        return mission
+    data = mission.model_dump(mode="json", exclude_none=True)
+    data.pop("orbits", None)
+    data["duration_s"] = steps * mission.step_s
+    return parse_mission(data)
+
+
 def _model_of(annotation) -> type[StrictModel] | None:
     for arg in (annotation, *typing.get_args(annotation)):
         if isinstance(arg, type) and issubclass(arg, StrictModel):

@@ -1,9 +1,9 @@
 """Synthetic digital frames with their truth: the test data of a sun-sensor algorithm.
 
 Every case of a source (:mod:`sunsim.experiments.frames_sources`) is rendered once, in batches
-(:class:`~sunsim.transport.render.Renderer`, or the tracer with each mission step's occulter
-and albedo map), scaled by the source's irradiance factor, and read out ``repeats`` times by the
-kind's electronics:
+(:class:`~sunsim.transport.render.Renderer`; a mission's steps as tracer cases with each step's
+occulter and albedo map, in either optics, as ``sunsim mission run`` renders them), scaled by
+the source's irradiance factor, and read out ``repeats`` times by the kind's electronics:
 
 - **dss** line arrays and **aps** images: :class:`~sunsim.electronics.line_array.
   ElectronicsModel` per detector (shot, dark and read noise, PRNU/DSNU, full well, ADC), at the
@@ -23,7 +23,6 @@ the same settings give the same bits.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, Literal
@@ -69,8 +68,9 @@ class FramesConfig(Settings):
          - exposure (integration) time (ms); None: as the scene's electronics say
          - None
        * - ``optics``
-         - direct light: ``auto``, ``wave`` or ``geometric`` (missions: geometric)
-         - ``auto``
+         - direct light: ``auto``, ``wave`` or ``geometric``; None: the source's own (a
+           mission's ``[render] optics``), else ``auto``
+         - None
        * - ``max_depth``
          - surface interactions per ray
          - 8
@@ -84,7 +84,7 @@ class FramesConfig(Settings):
     seed: Annotated[int, Field(ge=0)] = 0
     repeats: Annotated[int, Field(ge=1, le=10_000)] = 1
     exposure_ms: Annotated[float, Field(gt=0.0, le=1.0e5)] | None = None
-    optics: Literal["auto", "wave", "geometric"] = "auto"
+    optics: Literal["auto", "wave", "geometric"] | None = None
     max_depth: Annotated[int, Field(ge=1, le=64)] = 8
     expected: bool = False
 
@@ -112,15 +112,13 @@ class Readout:
         self.render_desc = desc
         if desc.kind == "qpd":
             from sunsim.electronics.photodiode import Photodiode
-            from sunsim.physics.sun import SunModel
+            from sunsim.sensors.qpd.accuracy import full_scale_spot_w
             from sunsim.sensors.qpd.collected import CollectedQPD
-            from sunsim.sensors.qpd.geometry import QPDGeometry
 
             self.collected = CollectedQPD.build(desc)
             self.render_desc = self.collected.description
-            spot_w = (SunModel.from_scene(desc.sun).irradiance_w_m2 * math.pi
-                      * QPDGeometry.from_scene(desc).spot_radius_mm**2 * 1e-6)
-            self.diode = Photodiode.from_scene(desc, spot_w, self.collected.index)
+            self.diode = Photodiode.from_scene(desc, full_scale_spot_w(desc),
+                                               self.collected.index)
         else:
             from sunsim.electronics.line_array import ElectronicsModel
 
@@ -193,14 +191,11 @@ def _one_case(frame: PowerFrame, k: int) -> PowerFrame:
 # ---------------------------------------------------------------------- rendering
 def render_batches(readout: Readout, cases: FrameCases, cfg: FramesConfig):
     """Yield (frame indices, PowerFrame) batch by batch, the power scaled per frame."""
-    from sunsim.transport.frame import frame_from_tally
-    from sunsim.transport.render import Renderer
-    from sunsim.transport.tracer import Case, RenderSettings
+    from sunsim.transport.render import MAX_LAUNCH_RAYS, Renderer
 
     pixels = sum(d.rows * d.cols for d in readout.render_desc.detector)
-    chunk = max(1, MAX_PIXEL_CASES // pixels)
     held: tuple[str, Renderer] | None = None  # one scene's renderer at a time
-    optics = "geometric" if cases.geometric_only else cfg.optics
+    optics = source_optics(cfg.optics, cases)
     for g, (scene, rows, tracer_cases) in enumerate(cases.groups):
         render_desc = (readout.render_desc if scene is None
                        else Readout.render_description(scene))
@@ -209,25 +204,27 @@ def render_batches(readout: Readout, cases: FrameCases, cfg: FramesConfig):
             held = (key, Renderer(render_desc, optics=optics))
         renderer = held[1]
         albedo = cfg.albedo_rays if render_desc.earth is not None else 0
+        # One launch numbers its rays in 32 bits: the chunk keeps under that too.
+        chunk = max(1, min(MAX_PIXEL_CASES // pixels,
+                           MAX_LAUNCH_RAYS // max(cfg.rays, albedo)))
         for start in range(0, rows.size, chunk):
             idx = rows[start:start + chunk]
-            seed = _seed(cfg.seed, 1, g, int(idx[0]))
+            settings = {"rays": cfg.rays, "albedo_rays": albedo,
+                        "seed": _seed(cfg.seed, 1, g, int(idx[0])), "max_depth": cfg.max_depth}
             if tracer_cases is None:
-                frame = renderer.render([tuple(s) for s in cases.suns[idx]], rays=cfg.rays,
-                                        albedo_rays=albedo, seed=seed, max_depth=cfg.max_depth)
+                frame = renderer.render([tuple(s) for s in cases.suns[idx]], **settings)
             else:
-                batch = [Case(c.sun, c.nadir, occulter=c.occulter, albedo_map=c.albedo_map)
-                         for c in tracer_cases[start:start + chunk]]
-                settings = RenderSettings(rays=cfg.rays, albedo_rays=albedo, seed=seed,
-                                          max_depth=cfg.max_depth)
-                frame = frame_from_tally(render_desc, renderer.tracer.render(batch, settings),
-                                         batch, settings)
-                frame.optics = renderer.optics
+                frame = renderer.render(cases=tracer_cases[start:start + chunk], **settings)
             s = cases.scale[idx].astype(np.float32)[None, :, None, None]
             for det in frame.detectors:
                 det.power_w *= s
                 det.stderr_w *= s
             yield idx, frame
+
+
+def source_optics(optics: str | None, cases: FrameCases) -> str:
+    """The run's direct-light setting: ``optics``, else the source's own, else auto."""
+    return optics or cases.optics or "auto"
 
 
 def run_frames(desc: SensorDescription, cases: FrameCases, cfg: FramesConfig, *,
@@ -236,6 +233,7 @@ def run_frames(desc: SensorDescription, cases: FrameCases, cfg: FramesConfig, *,
     ``exr_folder`` (``frame_NNNNN.exr``, written as each batch finishes) if given."""
     from sunsim.transport.exr import write_exr
 
+    cfg = cfg.model_copy(update={"optics": source_optics(cfg.optics, cases)})
     desc = with_exposure(desc, cfg.exposure_ms)
     if cfg.exposure_ms is not None:
         cases.groups = [(None if s is None else with_exposure(s, cfg.exposure_ms), r, c)

@@ -22,13 +22,12 @@ def truth_centres(desc: SensorDescription, suns: np.ndarray) -> tuple[np.ndarray
     detector-local mm and in (col, row) pixel indices (pixel i centred at i), by the tracer's
     law :func:`sunsim.transport.tally.spot_centres_mm` (x = −h·tan α, refracted in a
     substrate filter); NaN where the Sun is at or below the sensor horizon."""
+    from sunsim.transport.frame_views import local_mm_to_px
     from sunsim.transport.tally import spot_centres_mm
 
     mm = spot_centres_mm(desc, suns)
-    px = np.empty_like(mm)
-    for k, det in enumerate(desc.detector):
-        px[:, k, 0] = mm[:, k, 0] / det.pitch_x + det.cols / 2 - 0.5
-        px[:, k, 1] = mm[:, k, 1] / det.pitch_y + det.rows / 2 - 0.5
+    px = np.stack([local_mm_to_px(det, mm[:, k]) for k, det in enumerate(desc.detector)],
+                  axis=1)
     below = np.asarray(suns)[:, 2] <= 0.0
     mm[below], px[below] = np.nan, np.nan
     return mm, px

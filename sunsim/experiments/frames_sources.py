@@ -2,9 +2,10 @@
 
 Each source gives one case per frame (:class:`FrameCases`): the true sun vector in the sensor
 frame and, for a mission, the step's nadir, the Earth as the occulter of the solar disk (the
-eclipsed Sun renders as the partial disk it is), the albedo map turned into the sensor frame,
-the irradiance scale ``(r_ref/r)²`` and the step's time and eclipse fraction. Angles are the
-projected angles of docs/conventions.md (``tan α = s_x/s_z``).
+eclipsed Sun renders as the partial disk it is, in wave optics and the tracer alike), the
+albedo map turned into the sensor frame, the irradiance scale ``(r_ref/r)²``, the step's time
+and eclipse fraction, and the mission's own optics. Angles are the projected angles of
+docs/conventions.md (``tan α = s_x/s_z``).
 """
 
 from __future__ import annotations
@@ -35,8 +36,8 @@ class FrameCases:
     :class:`~sunsim.transport.render.Renderer`; tracer cases carry each step's occulter and
     albedo map. ``scale`` (frame,): factor on the rendered power (the Sun's distance).
     ``variables``: per-frame dataset variables, name → (dims, values, attrs). ``attrs``: what
-    the source was. ``geometric_only``: the source's cases render with the tracer's direct
-    light only (per-case occulters; the wave-optics model takes the scene's Earth).
+    the source was. ``optics``: the source's own direct-light model (a mission's
+    ``[render] optics``), used where the run does not set one; None: ``auto``.
     """
 
     suns: np.ndarray
@@ -44,7 +45,7 @@ class FrameCases:
     scale: np.ndarray
     variables: dict[str, tuple] = field(default_factory=dict)
     attrs: dict[str, object] = field(default_factory=dict)
-    geometric_only: bool = False
+    optics: str | None = None
 
     @property
     def n(self) -> int:
@@ -171,25 +172,21 @@ def from_file(desc: SensorDescription, path: Path) -> FrameCases:
 
 # ---------------------------------------------------------------------- missions
 def from_mission(source: str, sensor: str | None, steps: int | None,
-                 scene: str | None = None) -> tuple[SensorDescription, FrameCases]:
-    """The selected sensors' steps of a mission (a preset name or a TOML file): the scene and
-    one case per (step, sensor), step slowest. Sensors rendered together must share a scene."""
+                 scene: str | None = None, step_s: float | None = None
+                 ) -> tuple[SensorDescription, FrameCases]:
+    """The selected sensors' steps of a mission (a preset name or a TOML file), at its time
+    step or ``step_s`` (s) and cut to the first ``steps``: the scene and one case per (step,
+    sensor), step slowest. Sensors rendered together must share a scene."""
     from sunsim.description.loading import dumps
-    from sunsim.description.mission import load_mission, parse_mission
+    from sunsim.description.mission import limit_steps, load_mission, parse_mission
     from sunsim.experiments import mission_frames as mf
     from sunsim.experiments.mission import plan_mission
-    from sunsim.physics.albedo_map import OrientedAlbedoMap
-    from sunsim.physics.eclipse import Occulter
     from sunsim.physics.orbit import distance_au
-    from sunsim.transport.tracer import Case
 
     m, base = load_mission(source)
     data = m.model_dump(mode="json", exclude_none=True)
     data["render"]["output"] = "power"  # only the geometry is planned here, for any kind
-    if steps is not None:
-        data.pop("orbits", None)
-        data["duration_s"] = steps * m.step_s
-    m = parse_mission(data)
+    m = limit_steps(parse_mission(data), steps, step_s)
     names = [s.name for s in m.sensors]
     if sensor is not None and sensor not in names:
         raise SunsimInputError(f"no sensor '{sensor}' in mission {m.name}; sensors: "
@@ -210,23 +207,20 @@ def from_mission(source: str, sensor: str | None, steps: int | None,
     sensor_idx = np.tile(np.asarray(chosen), n_steps)
     alt_bin = mf.altitude_bins(g.altitude_km, m.render.albedo_altitude_step_km)
     scale_step = mf.irradiance_scale(distance_au(g.sun.sun_distance_km), plan.reference_au)
-    to_fixed = {k: g.sensor_to_earth_fixed(k) for k in chosen}
-    cases = []
-    for i, k in zip(step_idx, sensor_idx, strict=True):
-        amap = None
-        if plan.albedo_map is not None:
-            month = m.environment.albedo_month or (
-                g.epoch + timedelta(seconds=float(g.t_s[i]))).month
-            amap = OrientedAlbedoMap(plan.albedo_map.layer(month), to_fixed[k][i])
-        nadir = tuple(float(c) for c in g.nadir_sensor[i, k])
-        cases.append(Case(tuple(float(c) for c in g.sun_sensor[i, k]), nadir,
-                          occulter=Occulter(nadir, float(g.sun.earth_radius_rad[i])),
-                          albedo_map=amap))
+    to_fixed = np.stack([g.sensor_to_earth_fixed(k) for k in range(len(names))], axis=1)
+    # The albedo map's month per step; 0 where there is no map (one group per altitude).
+    month = np.zeros(n_steps, int)
+    if plan.albedo_map is not None:
+        month[:] = [m.environment.albedo_month or (g.epoch + timedelta(seconds=float(t))).month
+                    for t in g.t_s]
     groups = []
-    for alt in np.unique(alt_bin):
-        rows = np.flatnonzero(alt_bin[step_idx] == alt)
-        groups.append((mf.scene_at(desc, float(alt), m.environment.albedo, plan.reference_au),
-                       rows, [cases[r] for r in rows]))
+    for alt, mon in sorted({(float(a), int(b)) for a, b in zip(alt_bin, month, strict=True)}):
+        rows = np.flatnonzero((alt_bin[step_idx] == alt) & (month[step_idx] == mon))
+        i, k = step_idx[rows], sensor_idx[rows]
+        grid = None if plan.albedo_map is None else plan.albedo_map.layer(mon)
+        groups.append((mf.scene_at(desc, alt, m.environment.albedo, plan.reference_au), rows,
+                       mf.step_cases(g.sun_sensor[i, k], g.nadir_sensor[i, k],
+                                     g.sun.earth_radius_rad[i], to_fixed[i, k], grid)))
     epoch = np.datetime64(g.epoch.replace(tzinfo=None), "ns")
     times = epoch + (g.t_s[step_idx] * 1e9).astype("timedelta64[ns]")
     f1 = ("frame",)
@@ -256,7 +250,7 @@ def from_mission(source: str, sensor: str | None, steps: int | None,
              "albedo": (plan.albedo_map.name if plan.albedo_map is not None
                         else f"uniform {m.environment.albedo:g}")}
     return desc, FrameCases(g.sun_sensor[step_idx, sensor_idx], groups, scale_step[step_idx],
-                            variables, attrs, geometric_only=True)
+                            variables, attrs, optics=m.render.optics)
 
 
 def mission_budget(source: str) -> tuple[int, int]:

@@ -138,18 +138,29 @@ def render_steps(desc: SensorDescription, key: str, sun_s: np.ndarray, nadir_s: 
     light and the wave-optics one (:meth:`sunsim.transport.wave.WaveDirect.detector_power_w`)
     see the partial disk in penumbra.
     """
-    from sunsim.transport.tracer import Case
-
     renderer = renderer_for(key, desc, optics)
-    cases = []
-    for i in range(len(sun_s)):
-        amap = None if grid is None else OrientedAlbedoMap(grid, to_earth_fixed[i])
-        cases.append(Case(tuple(sun_s[i]), tuple(nadir_s[i]),
-                          occulter=Occulter(tuple(nadir_s[i]), float(earth_radius_rad[i])),
-                          albedo_map=amap))
+    cases = step_cases(sun_s, nadir_s, earth_radius_rad, to_earth_fixed, grid)
     frame = renderer.render(cases=cases, rays=rays, albedo_rays=albedo_rays, seed=seed,
                             max_depth=max_depth)
     return {d.label: d.power_w.astype(np.float64) for d in frame.detectors}
+
+
+def step_cases(sun_s: np.ndarray, nadir_s: np.ndarray, earth_radius_rad: np.ndarray,
+               to_earth_fixed: np.ndarray | None, grid: np.ndarray | None) -> list:
+    """One :class:`sunsim.transport.tracer.Case` per step: the true sun and nadir (sensor
+    frame), the Earth (angular radius ``earth_radius_rad``) as the occulter of the solar disk
+    and, with an albedo ``grid``, the map turned into the sensor frame by ``to_earth_fixed``
+    (step, 3, 3)."""
+    from sunsim.transport.tracer import Case
+
+    cases = []
+    for i in range(len(sun_s)):
+        nadir = tuple(float(c) for c in nadir_s[i])
+        amap = None if grid is None else OrientedAlbedoMap(grid, to_earth_fixed[i])
+        cases.append(Case(tuple(float(c) for c in sun_s[i]), nadir,
+                          occulter=Occulter(nadir, float(earth_radius_rad[i])),
+                          albedo_map=amap))
+    return cases
 
 
 def altitude_bins(altitude_km: np.ndarray, step_km: float) -> np.ndarray:

@@ -60,12 +60,12 @@ def expected_centre_px(desc, det, sun: np.ndarray) -> tuple[float, float]:
     """(col, row) where the geometry puts the opening's image: the opening centre displaced by
     −h·(s_x, s_y)/s_z (the band or spot law, refracted through a substrate filter;
     :func:`sunsim.transport.tally.spot_centres_mm`), in pixel indices (pixel i centred at i)."""
+    from sunsim.transport.frame_views import local_mm_to_px
     from sunsim.transport.tally import spot_centres_mm
 
     k = desc.detector.index(det)
-    lx, ly = spot_centres_mm(desc, np.asarray(sun, float)[None])[0, k]
-    return (float(lx / det.pitch_x + det.cols / 2 - 0.5),
-            float(ly / det.pitch_y + det.rows / 2 - 0.5))
+    col, row = local_mm_to_px(det, spot_centres_mm(desc, np.asarray(sun, float)[None])[0, k])
+    return float(col), float(row)
 
 
 def _jacobian_px_per_rad(desc, det, sun: np.ndarray) -> np.ndarray:

@@ -25,6 +25,14 @@ COMPONENT_NOTE = ("direct: the unscattered sunlight through the openings; albedo
                   "light; stray: sunlight after any scattering or reflection inside the sensor")
 
 
+def local_mm_to_px(det, mm: np.ndarray) -> np.ndarray:
+    """Detector-local (x, y) in mm, (..., 2), as (col, row) pixel indices of ``det`` (pixel i
+    centred at i): the inverse of the pixel-centre coordinates ``x_mm``/``y_mm`` below."""
+    mm = np.asarray(mm, float)
+    return np.stack([mm[..., 0] / det.pitch_x + det.cols / 2 - 0.5,
+                     mm[..., 1] / det.pitch_y + det.rows / 2 - 0.5], axis=-1)
+
+
 def _fmt_w(value: float) -> str:
     return "0 W" if value == 0 else f"{value:.3g} W"
 

@@ -220,7 +220,7 @@ def run_qpd_accuracy(desc: SensorDescription, cfg: AccuracyConfig | None = None,
         physics = ("dead gaps (step response on a rendered map)" if collection == "step" else
                    repr(collection or detector_collection(desc, qpd_detector_index(desc))))
     renderer = wrap(renderer) if wrap else renderer
-    spot_w = _sun_irradiance(desc) * math.pi * geom.spot_radius_mm**2 * MM2_TO_M2
+    spot_w = full_scale_spot_w(desc)
     diode = Photodiode.from_scene(desc, spot_w, qpd_detector_index(desc))
     lut_deg = lut_axis_deg(cal_deg, fine_fov_deg(geom))
     t_a, t_b = test_directions_deg(cfg, fov)
@@ -270,10 +270,13 @@ def run_qpd_accuracy(desc: SensorDescription, cfg: AccuracyConfig | None = None,
     return xr.Dataset(data, coords=coords, attrs={**attrs, **budget, "collection": physics})
 
 
-def _sun_irradiance(desc: SensorDescription) -> float:
+def full_scale_spot_w(desc: SensorDescription) -> float:
+    """The photodiode chain's full scale (W): the whole normal-incidence spot, the Sun's
+    irradiance × π r² of the pinhole's spot, on one element."""
     from sunsim.physics.sun import SunModel
 
-    return SunModel.from_scene(desc.sun).irradiance_w_m2
+    irradiance = SunModel.from_scene(desc.sun).irradiance_w_m2
+    return irradiance * math.pi * QPDGeometry.from_scene(desc).spot_radius_mm**2 * MM2_TO_M2
 
 
 def qpd_attrs(desc: SensorDescription, cfg: AccuracyConfig, fov: float, geom: QPDGeometry,

@@ -21,8 +21,8 @@ def test_help_lists_every_source_and_option(capsys):
     code, out, _ = _run(["frames", "--help"], capsys)
     assert code == 0
     for option in ("--alpha", "--beta", "--grid", "--directions", "--mission", "--sensor",
-                   "--steps", "--rays", "--albedo-rays", "--seed", "--repeats", "--exposure-ms",
-                   "--optics", "--expected", "--exr", "--output", "--dry-run"):
+                   "--steps", "--step-s", "--rays", "--albedo-rays", "--seed", "--repeats",
+                   "--exposure-ms", "--optics", "--expected", "--exr", "--output", "--dry-run"):
         assert option in out
 
 
@@ -37,7 +37,7 @@ def test_help_lists_every_source_and_option(capsys):
     (["--alpha", "3"], "SCENE"),
     (["suparco-dss", "--alpha", "3", "--sensor", "zenith"], "--sensor"),
     (["--mission", "suparco-three-dss", "--sensor", "nosuch"], "--sensor"),
-    (["--mission", "suparco-three-dss", "--optics", "wave"], "--optics"),
+    (["suparco-dss", "--alpha", "3", "--step-s", "100"], "--step-s"),
     (["suparco-dss", "--alpha", "3", "--optics", "fresnel"], "--optics"),
     (["suparco-dss", "--directions", "no-such.csv"], "--directions"),
 ])

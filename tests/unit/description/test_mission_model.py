@@ -102,3 +102,18 @@ def test_attitude_table_is_interpolated_by_slerp():
 def test_table_shorter_than_the_mission_is_refused():
     with pytest.raises(SunsimInputError, match="table covers"):
         _geometry(attitude={"mode": "table", "points": [[0.0, 1, 0, 0, 0], [60.0, 1, 0, 0, 0]]})
+
+
+def test_limit_steps_gives_the_first_n_steps_at_the_step_asked_for():
+    from sunsim.description.mission import limit_steps
+
+    m, _ = load_mission("suparco-three-dss")  # one orbit at its own step
+    assert limit_steps(m, None) is m
+    coarse = limit_steps(m, 40, 150.0)
+    assert (coarse.step_s, coarse.duration_s, coarse.orbits) == (150.0, 6000.0, None)
+    from sunsim.experiments.mission import plan_mission
+
+    g = plan_mission(limit_steps(parse_mission(_base()), 4)).geometry  # 600 s at 60 s
+    np.testing.assert_allclose(g.t_s, [0.0, 60.0, 120.0, 180.0])
+    with pytest.raises(SunsimInputError, match="step_s"):
+        limit_steps(m, 3, -1.0)

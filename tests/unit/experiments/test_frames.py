@@ -121,6 +121,10 @@ def test_qpd_and_aps_frames_carry_their_truth():
 def test_a_mission_frame_in_umbra_is_dark_and_a_sunlit_one_in_view_is_lit():
     desc, cases = src.from_mission("suparco-three-dss", "zenith", 260)
     ds = fr.run_frames(desc, cases, fr.FramesConfig(rays=RAYS, albedo_rays=0))
+    # The mission's own optics ("auto"): wave optics for the preset's slits, as in its runs.
+    assert cases.optics == "auto"
+    assert ds.attrs["optics"] == "auto"
+    assert ds.attrs["optics_used"] == '{"alpha": "wave", "beta": "wave"}'
     umbra = ds.eclipse_fraction.values == 1.0
     assert umbra.sum() > 10
     assert not ds.lit.values[umbra].any()
@@ -131,3 +135,42 @@ def test_a_mission_frame_in_umbra_is_dark_and_a_sunlit_one_in_view_is_lit():
     assert sunlit.sum() > 10
     assert ds.lit.values[sunlit].all()
     assert (ds.time.values[1:] > ds.time.values[:-1]).all()
+
+
+def test_mission_frames_render_the_missions_wave_optics_penumbra_and_umbra_included():
+    """Through the frames pipeline, a step's wave-optics band carries the limb-darkened visible
+    fraction of the disk (sunsim.physics.sun.SunModel, closed form) relative to the same
+    direction unocculted, and an umbra step is dark: the light ``sunsim mission run`` sees."""
+    import json
+
+    from sunsim.description import presets
+    from sunsim.experiments import mission_frames as mf
+    from sunsim.physics.eclipse import Occulter
+    from sunsim.physics.sun import SunModel
+
+    altitude_km, r_sun = 500.0, SunModel().angular_radius_rad
+    rho = math.asin(6371.0 / (6371.0 + altitude_km))  # the Earth's angular radius
+    desc = mf.scene_at(presets.load("suparco-dss"), altitude_km, 0.3, 1.0)
+    # Earth centre angles from the Sun: far (unocculted), penumbra at three depths, umbra.
+    gaps = np.array([math.pi - 0.3, rho + 0.5 * r_sun, rho, rho - 0.5 * r_sun, rho - 2 * r_sun])
+    tilt = 0.05  # rad: the Sun a little off the boresight, the Earth beyond it in the xz plane
+    sun = np.tile([math.sin(tilt), 0.0, math.cos(tilt)], (gaps.size, 1))
+    nadir = np.column_stack([np.sin(tilt + gaps), np.zeros_like(gaps), np.cos(tilt + gaps)])
+    steps = mf.step_cases(sun, nadir, np.full(gaps.size, rho), None, None)
+    cases = src.FrameCases(sun, [(desc, np.arange(gaps.size), steps)], np.ones(gaps.size),
+                           optics="wave")
+    ds = fr.run_frames(desc, cases, fr.FramesConfig(rays=RAYS, albedo_rays=0))
+    assert json.loads(ds.attrs["optics_used"]) == {"alpha": "wave", "beta": "wave"}
+    assert ds.attrs["optics"] == "wave"
+    direct = ds.power.sel(component="direct").values  # (frame, detector)
+    assert (direct[0] > 0).all()
+    for f in range(1, gaps.size):
+        visible = SunModel(direction=tuple(sun[f]),
+                           occulter=Occulter(tuple(nadir[f]), rho)).visible_fraction
+        # Wave optics is deterministic: the only error is the disk quadrature's.
+        np.testing.assert_allclose(direct[f] / direct[0], visible, atol=2e-3)
+    assert 0.1 < direct[1, 0] / direct[0, 0] < 0.9  # the shallowest penumbra step is partial
+    assert direct[-1].max() == 0.0
+    assert not ds.lit.values[-1].any()
+    assert ds.dark.values[-1].all()
+    assert ds.lit.values[0].all()
