@@ -12,18 +12,7 @@ import time
 import pytest
 
 from sunsim import cli
-from sunsim.cli import interrupts, main
-
-
-def _run(argv, capsys):
-    """``main(argv)``: the exit code (0 when it returns) and the captured streams."""
-    try:
-        main(argv)
-        code = 0
-    except SystemExit as exc:
-        code = exc.code
-    out = capsys.readouterr()
-    return code, out.out, out.err
+from sunsim.cli import interrupts
 
 
 def _fake_report(checks_pass):
@@ -39,36 +28,36 @@ def _fake_report(checks_pass):
     return write_report
 
 
-def test_a_failed_validation_check_exits_1(tmp_path, monkeypatch, capsys):
+def test_a_failed_validation_check_exits_1(tmp_path, monkeypatch, run_cli):
     monkeypatch.setattr("sunsim.validation.report.write_report", _fake_report([True, False]))
-    code, out, _ = _run(["validate", "-o", str(tmp_path / "v")], capsys)
+    code, out, _ = run_cli(["validate", "-o", str(tmp_path / "v")])
     assert code == 1
     assert "disagrees" in out
 
 
-def test_a_passing_validation_exits_0(tmp_path, monkeypatch, capsys):
+def test_a_passing_validation_exits_0(tmp_path, monkeypatch, run_cli):
     monkeypatch.setattr("sunsim.validation.report.write_report", _fake_report([True, True]))
-    code, _, _ = _run(["validate", "-o", str(tmp_path / "v")], capsys)
+    code, _, _ = run_cli(["validate", "-o", str(tmp_path / "v")])
     assert code == 0
 
 
 @pytest.mark.parametrize("argv", [["render", "suparco-dss", "--rays", "abc"], ["render"],
                                   ["render", "suparco-dss", "--nope"], ["nosuch"],
                                   ["scene", "show", "no-such-file.toml"]])
-def test_usage_errors_exit_2_in_one_line(argv, capsys):
-    code, _, err = _run(argv, capsys)
+def test_usage_errors_exit_2_in_one_line(argv, run_cli):
+    code, _, err = run_cli(argv)
     assert code == 2
     assert len(err.strip().splitlines()) == 1
     assert "Traceback" not in err
 
 
-def test_ctrl_c_inside_a_command_exits_130(monkeypatch, capsys):
+def test_ctrl_c_inside_a_command_exits_130(monkeypatch, run_cli):
     def interrupted(_source):
         raise KeyboardInterrupt
 
     monkeypatch.setattr(cli, "HARD_EXIT_AFTER_INTERRUPT", False)  # keep pytest alive
     monkeypatch.setattr("sunsim.description.loading.load", interrupted)
-    code, _, err = _run(["scene", "show", "suparco-dss"], capsys)
+    code, _, err = run_cli(["scene", "show", "suparco-dss"])
     assert code == 130
     assert err.strip() == "sunsim: interrupted"
 

@@ -4,21 +4,9 @@ a dry run that writes nothing, and a small run that writes the netCDF, summary a
 import pytest
 import xarray as xr
 
-from sunsim.cli import main
 
-
-def _run(argv, capsys):
-    try:
-        main(argv)
-        code = 0
-    except SystemExit as exc:
-        code = exc.code
-    out = capsys.readouterr()
-    return code, out.out, out.err
-
-
-def test_help_lists_every_source_and_option(capsys):
-    code, out, _ = _run(["frames", "--help"], capsys)
+def test_help_lists_every_source_and_option(run_cli):
+    code, out, _ = run_cli(["frames", "--help"])
     assert code == 0
     for option in ("--alpha", "--beta", "--grid", "--directions", "--mission", "--sensor",
                    "--steps", "--step-s", "--rays", "--albedo-rays", "--seed", "--repeats",
@@ -42,30 +30,30 @@ def test_help_lists_every_source_and_option(capsys):
     (["suparco-dss", "--directions", "no-such.csv"], "--directions"),
 ])
 def test_bad_input_exits_2_naming_the_option_and_writes_nothing(argv, field, tmp_path,
-                                                                monkeypatch, capsys):
+                                                                monkeypatch, run_cli):
     monkeypatch.chdir(tmp_path)
-    code, _, err = _run(["frames", *argv], capsys)
+    code, _, err = run_cli(["frames", *argv])
     assert code == 2
     assert len(err.strip().splitlines()) == 1
     assert field in err
     assert list(tmp_path.iterdir()) == []
 
 
-def test_dry_run_writes_nothing(tmp_path, monkeypatch, capsys):
+def test_dry_run_writes_nothing(tmp_path, monkeypatch, run_cli):
     monkeypatch.chdir(tmp_path)
-    code, out, _ = _run(["frames", "suparco-dss", "--grid", "10", "--dry-run"], capsys)
+    code, out, _ = run_cli(["frames", "suparco-dss", "--grid", "10", "--dry-run"])
     assert code == 0
     assert "81 frames" in out
     assert "sun rays" in out
     assert list(tmp_path.iterdir()) == []
 
 
-def test_a_directions_file_run_writes_netcdf_summary_preview_and_exr(tmp_path, capsys):
+def test_a_directions_file_run_writes_netcdf_summary_preview_and_exr(tmp_path, run_cli):
     csv = tmp_path / "dirs.csv"
     csv.write_text("alpha_deg,beta_deg\n0,0\n10,-5\n")
     out = tmp_path / "f.nc"
-    code, _, err = _run(["frames", "chum-dss", "--directions", str(csv), "--rays", "1000",
-                         "--repeats", "2", "--exr", "-o", str(out)], capsys)
+    code, _, err = run_cli(["frames", "chum-dss", "--directions", str(csv), "--rays", "1000",
+                         "--repeats", "2", "--exr", "-o", str(out)])
     assert code == 0, err
     ds = xr.load_dataset(out)
     assert ds.sizes["frame"] == 2
