@@ -61,10 +61,35 @@ def test_doubling_rays_changes_no_converged_three_sigma_beyond_its_statistical_e
 
 def test_the_frames_monte_carlo_error_falls_as_one_over_rays(pair):
     """The frame carries its Monte Carlo error: per signal pixel, against the physical noise,
-    its square halves when the rays double (the pilot renders' ratio, a few hundred pixels)."""
+    its square halves when the rays double (the pilot renders' ratio, a few hundred pixels).
+
+    A DSS's only Monte Carlo part is its stray light, whose per-pixel variance estimate is
+    heavy-tailed (a rare bright path dominates a pixel's Σw²): one pair of runs scatters by more
+    than the 25 % a QPD allows, so the DSS check pools pilot renders over seeds and compares the
+    mean squares within their own standard error."""
     name, (a, b) = pair
-    ratio = (a.attrs["mc_budget_mc_to_noise_pixel"] / b.attrs["mc_budget_mc_to_noise_pixel"]) ** 2
-    assert ratio == pytest.approx(2.0, rel=0.25), name
+    if name != "suparco-dss":
+        ratio = (a.attrs["mc_budget_mc_to_noise_pixel"]
+                 / b.attrs["mc_budget_mc_to_noise_pixel"]) ** 2
+        assert ratio == pytest.approx(2.0, rel=0.25), name
+        return
+    from sunsim.sensors.convergence import line_array_budget
+    from sunsim.transport.render import Renderer
+
+    desc = presets.load(name)
+    renderer = Renderer(desc)
+    rays = RUNS[name]["rays"]
+    squares = []
+    for budget in (rays, 2 * rays):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", MonteCarloBudgetWarning)
+            squares.append(np.array([line_array_budget(renderer, desc, budget, 45.0, 49, seed)[1]
+                                     ["mc_budget_mc_to_noise_pixel"] ** 2 for seed in range(8)]))
+    (m1, m2), n = (np.mean(q) for q in squares), len(squares[0])
+    ratio = m1 / m2
+    sigma = ratio * math.hypot(*(np.std(q, ddof=1) / np.mean(q) / math.sqrt(n) for q in squares))
+    assert sigma < 0.5, (ratio, sigma)  # the pooled check keeps its teeth
+    assert abs(ratio - 2.0) <= Z * sigma, (ratio, sigma)
 
 
 def test_the_estimates_monte_carlo_error_falls_as_one_over_rays_where_it_is_smooth(pair):

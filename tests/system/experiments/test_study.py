@@ -21,7 +21,7 @@ def test_two_by_two_study_has_the_right_dimensions(tmp_path):
     spec = StudySpec({"mask.openings[0].width": [0.04, 0.08], "mask.height": [3.5, 4.5]},
                      {**TINY, "albedo_rays": 2000})
     ds = run_study(desc, spec, tmp_path / "s.nc", workers=2)
-    assert ds.sizes["mask.openings_0.width"] == 2
+    assert ds.sizes["mask_openings_0_width"] == 2
     assert ds.sizes["mask_height"] == 2
     assert list(ds["algorithm"].values) == TINY["algorithms"]
     assert list(ds["axis"].values) == ["alpha", "beta"]
