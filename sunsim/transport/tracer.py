@@ -203,6 +203,12 @@ class LightTracer:
     def _launch(self, acc, start, count, per_case, sun_arr, nadir_arr, albedo: bool,
                 earth: Earth | None, settings: RenderSettings,
                 inputs: sources.CaseSources) -> None:
+        # Every launch opens its own basic block. Dr.Jit orders a kernel's variables by their
+        # block (scope) before their place in the graph, so the per-render inputs (the
+        # accumulator's opaque case count, sun and nadir arrays, case sources) would share the
+        # first chunk's block and be scheduled among its variables, but come first in later
+        # chunks (opened after the previous chunk's loop): two kernels per render, not one.
+        dr.detail.new_scope(dr.backend_v(mi.Float))
         idx = dr.opaque(mi.UInt32, start) + dr.arange(mi.UInt32, count)
         case = idx // dr.opaque(mi.UInt32, per_case)
         # PCG32 streams that share one state and differ only in their increment are correlated:
