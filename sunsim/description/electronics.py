@@ -59,6 +59,11 @@ class Electronics(StrictModel):
     # "Not illuminated" when the peak signal above the offset is below this fraction of the
     # ADC range (the Chum unit then reports band centre 5, docs/hardware.md §1.9).
     illumination_threshold: Fraction = 0.05
+    # Sun presence by shape (docs/hardware.md §1.7): a frame is lit only if at most this many
+    # pixels lie above half its peak (above the offset). The slit's sun band is narrow, the sunlit
+    # Earth a plateau over hundreds of pixels that brightness alone cannot always reject at the
+    # exposure ceiling. None: no shape test (spot and diode sensors; a DSS preset sets its value).
+    sun_band_max_width_px: Annotated[int, Field(ge=1)] | None = None
     # Seeds the PRNU/DSNU maps: one value per physical unit.
     unit_seed: Annotated[int, Field(ge=0)] = 0
 

@@ -114,13 +114,27 @@ class ElectronicsModel:
         return power.shape[-2:] if power.ndim >= 2 else power.shape
 
     def illuminated(self, dn: np.ndarray) -> np.ndarray:
-        """Per frame: whether the peak above the offset reaches ``illumination_threshold`` of the
-        ADC range above it (the Chum unit's "not illuminated" rule)."""
+        """Per frame: whether the frame holds a sun band. The peak above the offset must reach
+        ``illumination_threshold`` of the ADC range above it (the Chum unit's "not illuminated"
+        rule) and, with ``sun_band_max_width_px`` set, no more than that many pixels may lie
+        above half the peak (docs/hardware.md §1.7).
+
+        The width test is the one that rejects the sunlit Earth: at the exposure ceiling its
+        plateau can pass the brightness test, but it spans hundreds of pixels where the Sun's
+        band, wave optics and the FOV corner included, spans a few tens. Counting pixels (not
+        one contiguous run) keeps a plateau broken up by clouds or the limb just as wide.
+        """
         p = self.params
-        dn = np.asarray(dn)
+        dn = np.asarray(dn, dtype=float)
         axes = tuple(range(dn.ndim - len(self._grid(dn)), dn.ndim))
-        peak = np.max(dn, axis=axes) - p.offset_dn
-        return np.asarray(peak >= p.illumination_threshold * (self.full_scale_dn - p.offset_dn))
+        above = dn - p.offset_dn
+        peak = np.max(above, axis=axes)
+        lit = peak >= p.illumination_threshold * (self.full_scale_dn - p.offset_dn)
+        if p.sun_band_max_width_px is not None:
+            half = np.expand_dims(0.5 * peak, axes)
+            width = np.count_nonzero(above > half, axis=axes)
+            lit = lit & (width <= p.sun_band_max_width_px)
+        return np.asarray(lit)
 
     # ------------------------------------------------------------------ noise-free model
     def mean_electrons(self, power_w: np.ndarray, exposure_s: np.ndarray | float) -> np.ndarray:

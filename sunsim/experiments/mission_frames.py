@@ -196,13 +196,11 @@ def digitise(desc: SensorDescription, power: dict[str, np.ndarray], seed: int,
         out[f"exposure_ms:{label}"] = exposure_s * 1e3
         out[f"saturated:{label}"] = frame.saturated.reshape(len(total), -1).any(axis=-1)
         out[f"peak_dn:{label}"] = frame.dn.reshape(len(total), -1).max(axis=-1)
-        span = model.full_scale_dn - model.params.offset_dn
         for v, comps in variants.items():
             p = power[label][list(comps)].sum(axis=0)
             expected = model.expected_dn(p, exposure_s)
             nf[v][label] = expected
-            peak = expected.reshape(len(p), -1).max(axis=-1) - model.params.offset_dn
-            lit_nf[v][label] = peak >= model.params.illumination_threshold * span
+            lit_nf[v][label] = model.illuminated(expected)
 
     def solve_one(frames: dict[str, np.ndarray], lit_a, lit_b) -> tuple[np.ndarray, np.ndarray]:
         from sunsim.sensors.dss.accuracy import solve
