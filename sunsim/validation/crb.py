@@ -82,7 +82,11 @@ def crb_section(rep: Report) -> None:
              "noise-free expected electrons with variance λ + σ_read² + q²/12 (docs/accuracy.md "
              "§3). With "
              f"{cfg.repeats} repeats the median ratio reads high by ×{fmt(bias, 3)} "
-             "(1 / median of χ²/dof).")
+             "(1 / median of χ²/dof). The bound holds for unbiased estimators: a value above 1 "
+             "marks an estimator whose response to the band's shift is below 1 (the windowed "
+             "centroids pull towards their window's centre, which shrinks their variance with "
+             "their sensitivity); the slope-corrected (slope·CRB)² / var of the single-direction "
+             "table below is the fair figure for those.")
     for label, e in eff.items():
         rows.append([label, *(f"{fmt(e[j, 0], 3)} / {fmt(e[j, 1], 3)}" for j in range(len(algs)))])
     rep.table(("configuration (α / β)", *algs), rows)
