@@ -29,6 +29,17 @@ def test_presets_validate():
     assert m.orbit.ltan_h == 22.5
 
 
+@pytest.mark.parametrize("name", missions.names())
+def test_every_mission_preset_loads_with_scenes_that_load(name):
+    """A shipped mission is a loadable example: it parses and each sensor's scene loads."""
+    from sunsim.description import presets
+
+    m, _ = load_mission(name)
+    assert m.name == name
+    for sensor in m.sensors:
+        assert presets.load(sensor.scene).name == sensor.scene
+
+
 @pytest.mark.parametrize(("changes", "field", "text"), [
     ({"orbit": {"altitude_km": 500.0, "semi_major_axis_km": 7000.0, "inclination_deg": 97.0}},
      "orbit", "one of altitude_km"),
