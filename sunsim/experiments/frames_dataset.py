@@ -11,10 +11,9 @@ import xarray as xr
 
 from sunsim.atomic import atomic_write
 from sunsim.description.model import SensorDescription
+from sunsim.experiments.mission_dataset import FLAG
 from sunsim.frame import projected_angles
 from sunsim.transport.frame import COMPONENTS
-
-FLAG = {"flag_values": np.array([0, 1], np.int8), "flag_meanings": "false true"}
 
 
 def truth_centres(desc: SensorDescription, suns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
