@@ -114,6 +114,7 @@ def run_block(plan: MissionPlan, cals: list[dict | None], sl: slice) -> xr.Datas
     alt_bin = mf.altitude_bins(g.altitude_km[sl], m.render.albedo_altitude_step_km)
     scale = mf.irradiance_scale(distance_au(g.sun.sun_distance_km[sl]), plan.reference_au)
     power = np.zeros((n, len(m.sensors), 3))
+    albedo_rel = np.full((n, len(m.sensors)), np.nan)
     est = {k: np.full((n, len(m.sensors)), np.nan) for k in
            ("error", "error_albedo", "error_stray", "alpha_est", "beta_est")}
     sun_est = np.full((n, len(m.sensors), 3), np.nan)
@@ -124,18 +125,22 @@ def run_block(plan: MissionPlan, cals: list[dict | None], sl: slice) -> xr.Datas
     grid = plan.albedo_map.layer(month) if plan.albedo_map is not None else None
     for k, (s, scene) in enumerate(zip(m.sensors, plan.scenes, strict=True)):
         frames: dict[str, np.ndarray] = {}
+        errors: dict[str, np.ndarray] = {}
         to_fixed = g.sensor_to_earth_fixed(k)[sl]
         for alt in np.unique(alt_bin):
             rows = np.flatnonzero(alt_bin == alt)
             desc = mf.scene_at(scene, alt, m.environment.albedo, plan.reference_au)
-            part = mf.render_steps(
+            part, part_err = mf.render_steps(
                 desc, f"{plan.key}:{k}:{alt:g}", g.sun_sensor[sl][rows, k],
                 g.nadir_sensor[sl][rows, k], g.sun.earth_radius_rad[sl][rows],
                 to_fixed[rows], grid, rays=m.render.rays, albedo_rays=m.render.albedo_rays,
                 seed=_seed(m.render.seed, sl.start, k), max_depth=m.render.max_depth,
-                optics=m.render.optics)
+                optics=m.render.optics, with_stderr=True)
             for label, p in part.items():
                 frames.setdefault(label, np.zeros((3, n, *p.shape[2:])))[:, rows] = p
+                errors.setdefault(label, np.zeros((3, n, *p.shape[2:])))[:, rows] = \
+                    part_err[label]
+        albedo_rel[:, k] = mf.albedo_peak_rel_error(frames, errors)
         for values in frames.values():
             np.multiply(values, scale[None, :, None, None], out=values)
             power[:, k] += values.sum(axis=(2, 3)).T
@@ -160,6 +165,9 @@ def run_block(plan: MissionPlan, cals: list[dict | None], sl: slice) -> xr.Datas
                                                f"{label} (DN, noise included)"})
     ds["power"] = (("time", "sensor", "component"), power,
                    {"units": "W", "long_name": "power on all detectors by component"})
+    ds["albedo_mc_rel_error"] = (("time", "sensor"), albedo_rel, {
+        "units": "1", "long_name": "relative Monte Carlo error of the albedo light at its "
+                                   "brightest pixel (NaN: no albedo light)"})
     if m.render.output == "dn":
         _estimate_variables(ds, sun_est, valid, est, per_array, g, sl)
     return ds

@@ -131,8 +131,9 @@ def nominal_calibration(desc: SensorDescription) -> tuple[ArrayCalibration, Arra
 def render_steps(desc: SensorDescription, key: str, sun_s: np.ndarray, nadir_s: np.ndarray,
                  earth_radius_rad: np.ndarray, to_earth_fixed: np.ndarray | None,
                  grid: np.ndarray | None, *, rays: int, albedo_rays: int, seed: int,
-                 max_depth: int, optics: str = "auto") -> dict[str, np.ndarray]:
-    """Power (W) per detector label, (component, step, row, col), for one block of steps.
+                 max_depth: int, optics: str = "auto", with_stderr: bool = False):
+    """Power (W) per detector label, (component, step, row, col), for one block of steps
+    (``with_stderr``: and the same of its Monte Carlo standard error).
 
     Each step is a tracer case with the Earth as its occulter, so both the tracer's direct
     light and the wave-optics one (:meth:`sunsim.transport.wave.WaveDirect.detector_power_w`)
@@ -142,7 +143,32 @@ def render_steps(desc: SensorDescription, key: str, sun_s: np.ndarray, nadir_s: 
     cases = step_cases(sun_s, nadir_s, earth_radius_rad, to_earth_fixed, grid)
     frame = renderer.render(cases=cases, rays=rays, albedo_rays=albedo_rays, seed=seed,
                             max_depth=max_depth)
-    return {d.label: d.power_w.astype(np.float64) for d in frame.detectors}
+    power = {d.label: d.power_w.astype(np.float64) for d in frame.detectors}
+    if not with_stderr:
+        return power
+    return power, {d.label: d.stderr_w.astype(np.float64) for d in frame.detectors}
+
+
+def albedo_peak_rel_error(power: dict[str, np.ndarray], stderr: dict[str, np.ndarray]
+                          ) -> np.ndarray:
+    """Per step: the albedo light's relative Monte Carlo error at its brightest pixel over all
+    arrays (NaN where no albedo light lands). The albedo is an extended source seen through a
+    slit, so a pixel collects few of the Earth's rays: below ~1e6 rays a step its frame is a few
+    bright spikes, which the band tests can take for the Sun (docs/hardware.md §1.7)."""
+    comp = 1  # transport.frame.COMPONENTS: direct, albedo, stray
+    n = next(iter(power.values())).shape[1]
+    best = np.zeros(n)
+    rel = np.full(n, np.nan)
+    for label, p in power.items():
+        flat = p[comp].reshape(n, -1)
+        err = stderr[label][comp].reshape(n, -1)
+        j = flat.argmax(axis=1)
+        peak = flat[np.arange(n), j]
+        take = peak > best
+        with np.errstate(divide="ignore", invalid="ignore"):
+            rel = np.where(take, err[np.arange(n), j] / peak, rel)
+        best = np.maximum(best, peak)
+    return rel
 
 
 def step_cases(sun_s: np.ndarray, nadir_s: np.ndarray, earth_radius_rad: np.ndarray,

@@ -174,6 +174,40 @@ def write_summary(ds: xr.Dataset, path: str | Path, plots: list[Path] | None = N
         lines += ["", "Errors over the steps with a reported sun, the Sun in the field and no "
                   "eclipse; 3σ = 3 × RMS. False reports: a sun vector reported while the Sun "
                   "is out of the field or eclipsed.", ""]
+    lines += _albedo_noise_lines(ds)
     for p in plots or []:
         lines.append(f"![{p.stem}]({Path(p).parent.name}/{p.name})")
     return atomic_text(path, "\n".join(lines) + "\n")
+
+
+#: Above this relative Monte Carlo error at the albedo's brightest pixel, single bright paths
+#: dominate the albedo part of the frames: at 2e4 Earth rays a step a limb frame reads ~58 %
+#: and looks like a few narrow bands; at 2e6 it reads ~10 % and is the Earth's broad plateau
+#: (docs/hardware.md §1.7).
+ALBEDO_MC_LIMIT = 0.2
+
+
+def _albedo_noise_lines(ds: xr.Dataset) -> list[str]:
+    """How well the albedo light is resolved, per sensor that sees the sunlit Earth."""
+    if "albedo_mc_rel_error" not in ds:
+        return []
+    rel = np.asarray(ds["albedo_mc_rel_error"].values, float)
+    seen = np.asarray(ds["earth_lit_in_fov"].values, float) > 0.0
+    cells, noisy = [], False
+    for k, name in enumerate(ds["sensor"].values):
+        ok = seen[:, k] & np.isfinite(rel[:, k])
+        if ok.any():
+            med = float(np.median(rel[ok, k]))
+            noisy |= med > ALBEDO_MC_LIMIT
+            cells.append(f"{name} {100 * med:.3g} %")
+    if not cells:
+        return []
+    lines = ["Albedo light's Monte Carlo error at its brightest pixel (median over the steps "
+             "with the sunlit Earth in the field; `albedo_mc_rel_error`): " + ", ".join(cells)
+             + "."]
+    if noisy:
+        lines.append(f"Above {100 * ALBEDO_MC_LIMIT:g} %: single bright paths dominate the "
+                     "albedo part of the frames, so the albedo-induced errors and the "
+                     "sun-presence flags are noise-dominated; raise `render.albedo_rays` "
+                     "(about 1e6 a step).")
+    return [*lines, ""]
