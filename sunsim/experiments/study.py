@@ -189,11 +189,30 @@ def run_study(desc: SensorDescription, spec: StudySpec, output: str | Path, *,
     """
     options, planned = plan(desc, spec)
     output = Path(output)
-    parts_dir = output.with_suffix(".points")
-    parts_dir.mkdir(parents=True, exist_ok=True)
     attrs = _study_attrs(desc, spec, options, len(planned))
     fields = coordinate_names(list(spec.vary))
     assembler = store.Assembler(spec.vary, describe=lambda ds: describe_study(ds, fields))
+    return run_planned(
+        desc, planned, options, output, assembler, attrs,
+        reuse_line=lambda reused, foreign: _reuse_notice(output, attrs, reused, len(planned),
+                                                         foreign),
+        scheduler=scheduler, workers=workers, threads=threads, progress=progress,
+        evaluate=evaluate, notice=notice)
+
+
+def run_planned(desc: SensorDescription, planned: list[PlannedPoint], options: StudyOptions,
+                output: Path, assembler: store.Assembler, attrs: dict[str, Any], *,
+                reuse_line: Callable[[int, int], str],
+                scheduler: str | None, workers: int | None, threads: int | None,
+                progress: Callable[[int, int, dict | None], None] | None,
+                evaluate: Callable[..., xr.Dataset],
+                notice: Callable[[str], None] | None) -> xr.Dataset:
+    """The resumable loop studies and tolerance runs share: under the output's lock, take the
+    points already in ``<output>.points/`` (by key), compute the rest on Dask, and write the
+    assembled dataset (also when interrupted: what finished is kept). ``reuse_line(reused,
+    foreign)`` words the notice of what was found on disk."""
+    parts_dir = output.with_suffix(".points")
+    parts_dir.mkdir(parents=True, exist_ok=True)
     with store.locked(parts_dir, output):
         store.remove_stale_temporaries(output, parts_dir)
         todo = []
@@ -206,7 +225,7 @@ def run_study(desc: SensorDescription, spec: StudySpec, output: str | Path, *,
         keys = {p.key for p in planned}
         foreign = sum(1 for f in parts_dir.glob("*.nc") if f.stem not in keys)
         if notice:
-            notice(_reuse_notice(output, attrs, len(assembler.pieces), len(planned), foreign))
+            notice(reuse_line(len(assembler.pieces), foreign))
         try:
             if todo:
                 compute_points(desc, todo, options, parts_dir, assembler, attrs, output,

@@ -30,7 +30,7 @@ from sunsim.description.model import SensorDescription
 from sunsim.errors import SunsimInputError
 from sunsim.experiments import study_store as store
 from sunsim.experiments.as_built import AsBuiltRenderer, draw_unit, unit_seed
-from sunsim.experiments.study import PlannedPoint, StudyOptions, compute_points
+from sunsim.experiments.study import PlannedPoint, StudyOptions, run_planned
 
 SCORES = ("three_sigma_deg", "three_sigma_converged_deg", "three_sigma_stat_deg", "rms_deg",
           "max_deg", "usable_fov_deg", "valid_fraction", "mc_rms_deg")
@@ -116,32 +116,14 @@ def run_tolerance(desc: SensorDescription, n_units: int, output: str | Path,
         record = store.provenance(unit.desc, {**settings, "unit": i}, unit_seed(options.seed, i))
         record["as_built"] = unit.draws
         planned.append(PlannedPoint({"unit": i}, store.key_of(record), record))
-    output = Path(output)
-    parts = output.with_suffix(".points")
-    parts.mkdir(parents=True, exist_ok=True)
     attrs = _attrs(desc, options, n_units)
     assembler = store.Assembler({"unit": list(range(n_units))})
-    with store.locked(parts, output):
-        store.remove_stale_temporaries(output, parts)
-        todo = []
-        for p in planned:
-            ds = store.read_point(parts / f"{p.key}.nc", p.key)
-            if ds is None:
-                todo.append(p)
-            else:
-                assembler.add(p.values, ds)
-        if notice:
-            notice(f"{len(assembler.pieces)} of {n_units} units on disk; {len(todo)} to run")
-        try:
-            if todo:
-                compute_points(desc, todo, options, parts, assembler, attrs, output,
-                               scheduler=scheduler, workers=workers, threads=threads,
-                               progress=progress, evaluate=evaluate_unit)
-            elif progress:
-                progress(n_units, n_units, None)
-        finally:
-            result = assembler.write(output, attrs)
-    return result
+    return run_planned(
+        desc, planned, options, Path(output), assembler, attrs,
+        reuse_line=lambda reused, _: f"{reused} of {n_units} units on disk; "
+                                     f"{n_units - reused} to run",
+        scheduler=scheduler, workers=workers, threads=threads, progress=progress,
+        evaluate=evaluate_unit, notice=notice)
 
 
 # ---------------------------------------------------------------------- analysis
