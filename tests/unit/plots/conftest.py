@@ -2,7 +2,12 @@
 be drawn without rendering."""
 
 import json
+from pathlib import Path
 
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 import xarray as xr
@@ -13,6 +18,27 @@ from sunsim.frame import sun_vector_deg
 from sunsim.transport.frame import DetectorFrame, PowerFrame
 
 ALGS = ["max_pixel", "centroid"]
+
+
+@pytest.fixture
+def saved_figures(monkeypatch):
+    """``saved_figures(*modules)``: the (file name, figure) of every figure those plot modules
+    save, drawn, instead of the files (atomic_figure would close the figure)."""
+    saved = []
+
+    def capture(fig, path, dpi=110):
+        fig.canvas.draw()
+        fig.test_renderer = fig.canvas.get_renderer()  # the module may close the figure
+        saved.append((Path(path).name, fig))
+        return path
+
+    def watch(*modules):
+        for module in modules:
+            monkeypatch.setattr(module, "atomic_figure", capture)
+        return saved
+
+    yield watch
+    plt.close("all")
 SOLVERS = ["coupled", "projected"]
 
 

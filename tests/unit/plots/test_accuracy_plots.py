@@ -3,7 +3,6 @@
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 import xarray as xr
@@ -14,22 +13,13 @@ from sunsim.plots.summary import write_summary
 
 
 @pytest.fixture
-def figures(monkeypatch):
-    """Keep every figure the accuracy plots save, drawn (atomic_figure closes them)."""
-    saved = []
-
-    def capture(fig, path, dpi=110):
-        saved.append(fig)
-        return path
-
-    monkeypatch.setattr(acc, "atomic_figure", capture)
-    yield saved
-    plt.close("all")
+def figures(saved_figures):
+    return saved_figures(acc)
 
 
 def test_error_vs_angle_defaults_to_the_projected_solve(dss_ds, figures, tmp_path):
     acc.plot_error_vs_angle(dss_ds, tmp_path / "e.png")
-    fig = figures[0]
+    fig = figures[0][1]
     assert "projected solve" in fig._suptitle.get_text()
     assert fig.axes[0].get_xlabel() == "true α (deg)"
     assert fig.axes[1].get_xlabel() == "true β (deg)"
@@ -40,7 +30,7 @@ def test_error_maps_share_one_colour_scale_and_name_the_solver(dss_ds, figures, 
     paths = acc.write_outputs(dss_ds, tmp_path)
     assert [p.name for p in paths] == ["accuracy.nc", "error_vs_angle.png",
                                        "error_map_projected.png", "error_map_coupled.png"]
-    maps = figures[1:]
+    maps = [fig for _, fig in figures[1:]]
     for fig in maps:
         fig.canvas.draw()
     limits = {(im.norm.vmin, im.norm.vmax) for fig in maps for ax in fig.axes

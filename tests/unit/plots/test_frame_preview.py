@@ -4,7 +4,6 @@ degrees, every component on a log scale; labels and units read from the figure."
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
@@ -14,18 +13,8 @@ from sunsim.plots.frame_preview import angle_text, expected_centre_px, plot_fram
 
 
 @pytest.fixture
-def keep_figure(monkeypatch):
-    """Capture the figure plot_frame saves (atomic_figure closes it)."""
-    saved = {}
-
-    def capture(fig, path, dpi=110):
-        saved["fig"] = fig
-        fig.canvas.draw()
-        return path
-
-    monkeypatch.setattr(frame_preview, "atomic_figure", capture)
-    yield saved
-    plt.close("all")
+def keep_figure(saved_figures):
+    return saved_figures(frame_preview)
 
 
 def _texts(fig) -> str:
@@ -41,7 +30,7 @@ def _texts(fig) -> str:
 def test_linear_array_panel_zooms_marks_centres_and_logs_components(dss_frame, keep_figure,
                                                                     tmp_path):
     plot_frame(dss_frame, tmp_path / "f.png")
-    fig = keep_figure["fig"]
+    fig = keep_figure[-1][1]
     text = _texts(fig)
     assert "α = 20°, β = 0°" in text  # as typed, not 19.999999
     assert "irradiance (W/m²)" in text
@@ -69,7 +58,7 @@ def test_expected_centre_follows_the_band_law():
 
 def test_image_sensor_panel_shows_the_spot_not_the_whole_grid(aps_frame, keep_figure, tmp_path):
     plot_frame(aps_frame, tmp_path / "f.png")
-    fig = keep_figure["fig"]
+    fig = keep_figure[-1][1]
     zoom = fig.axes[0]
     lo, hi = zoom.get_xlim()
     assert hi - lo < 200  # a 1024² grid is not drawn whole in the main panel
@@ -84,7 +73,7 @@ def test_image_sensor_panel_shows_the_spot_not_the_whole_grid(aps_frame, keep_fi
 
 def test_qpd_panel_labels_elements_in_mm(qpd_frame, keep_figure, tmp_path):
     plot_frame(qpd_frame, tmp_path / "f.png")
-    fig = keep_figure["fig"]
+    fig = keep_figure[-1][1]
     ax = fig.axes[0]
     assert ax.get_xlabel() == "detector x (mm)"
     assert ax.get_ylabel() == "detector y (mm)"
@@ -96,7 +85,7 @@ def test_qpd_panel_labels_elements_in_mm(qpd_frame, keep_figure, tmp_path):
 def test_map_panel_is_in_mm_with_pixel_boundaries(dss_frame, keep_figure, tmp_path):
     desc = presets.load("suparco-dss")
     plot_frame(dss_frame, tmp_path / "f.png", grid=desc)
-    fig = keep_figure["fig"]
+    fig = keep_figure[-1][1]
     assert fig.axes[0].get_xlabel() == "detector x (mm)"
     assert "real pixels 7.8 × 125 µm" in fig.axes[0].get_title()
 

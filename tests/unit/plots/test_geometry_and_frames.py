@@ -6,7 +6,6 @@ import json
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import pytest
 
 from sunsim.description import presets
@@ -15,23 +14,15 @@ from sunsim.plots.geometry import opening_interval, plot_geometry, section_plane
 
 
 @pytest.fixture
-def keep_figure(monkeypatch):
-    saved = {}
-
-    def capture(fig, path, dpi=110):
-        saved["fig"] = fig
-        return path
-
-    monkeypatch.setattr(geometry, "atomic_figure", capture)
-    yield saved
-    plt.close("all")
+def keep_figure(saved_figures):
+    return saved_figures(geometry)
 
 
 @pytest.mark.parametrize("name", ["suparco-dss", "horyu4-qpd-d1.5-h3.15"])
 def test_geometry_side_section_is_dimensioned(name, keep_figure, tmp_path):
     desc = presets.load(name)
     plot_geometry(desc, tmp_path / "g.png")
-    fig = keep_figure["fig"]
+    fig = keep_figure[-1][1]
     section, top, detail = fig.axes[:3]
     notes = " ".join(t.get_text() for t in section.texts)
     assert f"h = {desc.mask.height:g}" in notes

@@ -15,20 +15,8 @@ from sunsim.plots import outputs, qpd, study, tolerance
 
 
 @pytest.fixture
-def figures(monkeypatch):
-    """Every figure the plot modules save, drawn, with its file name."""
-    saved = []
-
-    def capture(fig, path, dpi=110):
-        fig.canvas.draw()
-        fig.test_renderer = fig.canvas.get_renderer()  # the module may close the figure
-        saved.append((path.name, fig))
-        return path
-
-    for module in (acc, qpd, study, tolerance):
-        monkeypatch.setattr(module, "atomic_figure", capture)
-    yield saved
-    plt.close("all")
+def figures(saved_figures):
+    return saved_figures(acc, qpd, study, tolerance)
 
 
 def _axes(fig):
