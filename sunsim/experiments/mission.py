@@ -135,7 +135,7 @@ def run_block(plan: MissionPlan, cals: list[dict | None], sl: slice) -> xr.Datas
                 g.nadir_sensor[sl][rows, k], g.sun.earth_radius_rad[sl][rows],
                 to_fixed[rows], grid, rays=m.render.rays, albedo_rays=m.render.albedo_rays,
                 seed=_seed(m.render.seed, sl.start, k), max_depth=m.render.max_depth,
-                optics=m.render.optics, with_stderr=True)
+                optics=m.render.optics)
             for label, p in part.items():
                 frames.setdefault(label, np.zeros((3, n, *p.shape[2:])))[:, rows] = p
                 errors.setdefault(label, np.zeros((3, n, *p.shape[2:])))[:, rows] = \

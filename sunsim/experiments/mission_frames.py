@@ -131,9 +131,10 @@ def nominal_calibration(desc: SensorDescription) -> tuple[ArrayCalibration, Arra
 def render_steps(desc: SensorDescription, key: str, sun_s: np.ndarray, nadir_s: np.ndarray,
                  earth_radius_rad: np.ndarray, to_earth_fixed: np.ndarray | None,
                  grid: np.ndarray | None, *, rays: int, albedo_rays: int, seed: int,
-                 max_depth: int, optics: str = "auto", with_stderr: bool = False):
-    """Power (W) per detector label, (component, step, row, col), for one block of steps
-    (``with_stderr``: and the same of its Monte Carlo standard error).
+                 max_depth: int, optics: str = "auto"
+                 ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """Power (W) per detector label, (component, step, row, col), for one block of steps, and
+    the same of its Monte Carlo standard error.
 
     Each step is a tracer case with the Earth as its occulter, so both the tracer's direct
     light and the wave-optics one (:meth:`sunsim.transport.wave.WaveDirect.detector_power_w`)
@@ -143,10 +144,8 @@ def render_steps(desc: SensorDescription, key: str, sun_s: np.ndarray, nadir_s: 
     cases = step_cases(sun_s, nadir_s, earth_radius_rad, to_earth_fixed, grid)
     frame = renderer.render(cases=cases, rays=rays, albedo_rays=albedo_rays, seed=seed,
                             max_depth=max_depth)
-    power = {d.label: d.power_w.astype(np.float64) for d in frame.detectors}
-    if not with_stderr:
-        return power
-    return power, {d.label: d.stderr_w.astype(np.float64) for d in frame.detectors}
+    return ({d.label: d.power_w.astype(np.float64) for d in frame.detectors},
+            {d.label: d.stderr_w.astype(np.float64) for d in frame.detectors})
 
 
 def albedo_peak_rel_error(power: dict[str, np.ndarray], stderr: dict[str, np.ndarray]

@@ -36,9 +36,9 @@ def test_penumbra_step_through_wave_optics(x_over_r):
     d = RHO + x_over_r * R_SUN
     nadir = np.array([[0.0, 0.0, -1.0], [math.sin(d), 0.0, math.cos(d)]])
     sun = np.array([[0.0, 0.0, 1.0]] * 2)
-    out = mf.render_steps(desc, f"test-penumbra-{x_over_r}", sun, nadir, np.full(2, RHO),
-                          None, None, rays=2000, albedo_rays=0, seed=1, max_depth=2,
-                          optics="auto")
+    out, _ = mf.render_steps(desc, f"test-penumbra-{x_over_r}", sun, nadir, np.full(2, RHO),
+                             None, None, rays=2000, albedo_rays=0, seed=1, max_depth=2,
+                             optics="auto")
     assert mf.renderer_for(f"test-penumbra-{x_over_r}", desc, "auto").optics == ("wave",) * 2
     band = out["alpha"][0, :, 0, :]  # direct component, (step, col)
     truth = SunModel(occulter=Occulter(tuple(nadir[1]), RHO))
