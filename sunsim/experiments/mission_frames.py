@@ -32,6 +32,7 @@ from sunsim.sensors.dss.accuracy import calibrate, dss_labels, estimate, profile
 from sunsim.sensors.dss.calibration import ArrayCalibration, load_calibration
 from sunsim.sensors.dss.solve import angle_between
 from sunsim.sensors.scoring import default_fov_deg, sweep_angles_deg
+from sunsim.transport.frame import COMPONENTS
 from sunsim.transport.wave import WaveDirect
 
 _RENDERERS: dict[tuple, object] = {}  # per process: scenes are built once per run and altitude
@@ -154,7 +155,7 @@ def albedo_peak_rel_error(power: dict[str, np.ndarray], stderr: dict[str, np.nda
     arrays (NaN where no albedo light lands). The albedo is an extended source seen through a
     slit, so a pixel collects few of the Earth's rays: below ~1e6 rays a step its frame is a few
     bright spikes, which the band tests can take for the Sun (docs/hardware.md §1.7)."""
-    comp = 1  # transport.frame.COMPONENTS: direct, albedo, stray
+    comp = COMPONENTS.index("albedo")
     n = next(iter(power.values())).shape[1]
     best = np.zeros(n)
     rel = np.full(n, np.nan)
