@@ -36,7 +36,8 @@ def plan(desc: object, cfg: object) -> dict[str, int]:
     """
     import numpy as np
 
-    from sunsim.sensors.scoring import default_fov_deg, sweep_angles_deg, test_directions_deg
+    from sunsim.sensors.registry import sensor_kind
+    from sunsim.sensors.scoring import sweep_angles_deg, test_directions_deg
 
     cases = cfg.random_cases or cfg.grid * cfg.grid
     dark = int(cfg.dark_check)
@@ -52,7 +53,8 @@ def plan(desc: object, cfg: object) -> dict[str, int]:
         directions = 2 * sweep + lut + cases + dark
         renders = directions * cfg.repeats
     else:
-        fov = cfg.fov_deg or default_fov_deg(desc)
+        fov = (cfg.fov_deg or cfg.requirement_fov_deg
+               or sensor_kind(desc.kind).geometric_field_deg(desc))
         cal = sweep_angles_deg(fov, cfg.step_deg)
         directions = 2 * cal.size + np.size(test_directions_deg(cfg, float(cal[-1]))[0]) + dark
         renders = directions
@@ -118,9 +120,33 @@ def print_tables(console: object, ds: object) -> None:
         console.print()
 
 
+def check_field(desc: object, cfg: object) -> object:
+    """The run's fields (:class:`~sunsim.sensors.scoring.ScoreField`), refusing a field beyond
+    the design's geometry before any work (docs/accuracy.md §4)."""
+    from sunsim.sensors.registry import sensor_kind
+    from sunsim.sensors.scoring import resolve_field
+
+    geometric = sensor_kind(desc.kind).geometric_field_deg(desc)
+    return resolve_field(cfg, geometric, geometric)
+
+
+def field_line(field: object) -> str:
+    """What a --dry-run says of the fields."""
+    text = f"geometric field ±{field.geometric_deg:.2f}°"
+    if field.requirement_deg is not None:
+        text += f"; scores over the required field ±{field.requirement_deg:g}°"
+    if field.beyond:
+        text += ("; the tested field goes beyond the geometry (--allow-beyond-geometry): "
+                 "directions past it count as invalid")
+    return text
+
+
 def run_and_report(scene: str, *, rays: int, step: float, fov: float | None, repeats: int,
                    grid: int, algorithms: list[str] | None, seed: int,
-                   output: Path | None, dry_run: bool = False, optics: str = "auto") -> None:
+                   output: Path | None, dry_run: bool = False, optics: str = "auto",
+                   requirement_fov: float | None = None,
+                   requirement_3sigma: float | None = None,
+                   allow_beyond_geometry: bool = False, solver: str = "projected") -> None:
     """Run the workflow with rich progress bars, print the score tables, write the outputs and
     ``summary.md``; with ``dry_run`` only print what the run would render."""
     from sunsim.atomic import check_writable, safe_name
@@ -128,17 +154,25 @@ def run_and_report(scene: str, *, rays: int, step: float, fov: float | None, rep
     from sunsim.description.loading import load
     from sunsim.sensors.scoring import AccuracyConfig
 
-    cfg = AccuracyConfig(rays=rays, step_deg=step, fov_deg=fov, repeats=repeats, grid=grid,
-                         algorithms=tuple(algorithms) if algorithms else None, seed=seed,
-                         optics=optics)
+    try:
+        cfg = AccuracyConfig(rays=rays, step_deg=step, fov_deg=fov, repeats=repeats, grid=grid,
+                             algorithms=tuple(algorithms) if algorithms else None, seed=seed,
+                             optics=optics, requirement_fov_deg=requirement_fov,
+                             requirement_three_sigma_deg=requirement_3sigma,
+                             allow_beyond_geometry=allow_beyond_geometry, solver=solver)
+    except SunsimInputError as exc:
+        raise SunsimInputError(exc.reason, field=CONFIG_FLAGS.get(exc.field, exc.field)
+                               ) from None
     console = wide_console()
     desc = load(scene)
     check_algorithms(desc.kind, cfg.algorithms)  # before any progress bar starts
+    field = check_field(desc, cfg)
     folder = output or Path("renders/accuracy") / safe_name(desc.name)
     if dry_run:
         p = plan(desc, cfg)
         console.print(f"{desc.name} ({desc.kind}): {p['directions']:,} sun directions; "
                       + estimate_line(p["renders"], p["rays"]))
+        console.print(field_line(field), highlight=False)
         console.print(f"would write {folder}/ (accuracy.nc, PNG plots, summary.md)")
         return
     check_writable(folder, "--output", folder=True)  # before the run, not after it
@@ -164,10 +198,17 @@ def run_and_report(scene: str, *, rays: int, step: float, fov: float | None, rep
         notes=[f"`sunsim accuracy {scene} --rays {rays} --step {step:g} --grid {grid} "
                f"--repeats {repeats} --seed {seed}"
                + (f" --fov {fov:g}" if fov is not None else "")
+               + (f" --requirement-fov {requirement_fov:g}" if requirement_fov else "")
+               + (f" --requirement-3sigma {requirement_3sigma:g}" if requirement_3sigma else "")
+               + (" --allow-beyond-geometry" if allow_beyond_geometry else "")
+               + (f" --solver {solver}" if solver != "projected" else "")
                + "".join(f" --algorithm {a}" for a in algorithms or ()) + "`",
                settings_line(ds) + "."])
     print_tables(console, ds)
     console.print(settings_line(ds), highlight=False)
+    if field.beyond:
+        console.print(f"note: tested beyond the geometric field ±{field.geometric_deg:.2f}°; "
+                      "directions past it count as invalid", highlight=False)
     console.print(f"wrote {', '.join(str(p) for p in [*written, summary])}", highlight=False)
     console.print(f"finished in {time.perf_counter() - start:.1f} s")
 
@@ -192,6 +233,13 @@ def check_algorithms(kind: str, names: tuple[str, ...] | None) -> None:
                 load_plugin(name)
     except SunsimInputError as exc:
         raise SunsimInputError(exc.reason, field="--algorithm") from None
+
+
+#: The CLI flag of each AccuracyConfig field, for one-line errors that name the flag.
+CONFIG_FLAGS = {"rays": "--rays", "step_deg": "--step", "fov_deg": "--fov",
+                "repeats": "--repeats", "grid": "--grid", "seed": "--seed",
+                "optics": "--optics", "requirement_fov_deg": "--requirement-fov",
+                "requirement_three_sigma_deg": "--requirement-3sigma", "solver": "--solver"}
 
 
 def _check_rays(rays: int) -> None:
@@ -226,12 +274,30 @@ def accuracy_command(
         metavar="auto|wave|geometric",
         help="Direct sunlight: auto (wave optics where the Fresnel number calls for it), wave, "
              "or geometric (the ray tracer).")] = "auto",
+    requirement_fov: Annotated[float | None, typer.Option(
+        "--requirement-fov", metavar="DEG",
+        help="Required field half-angle (deg, max(|α|, |β|) ≤ DEG): the scores are taken over "
+             "it and the test grid covers it.")] = None,
+    requirement_3sigma: Annotated[float | None, typer.Option(
+        "--requirement-3sigma", metavar="DEG",
+        help="Required 3σ (deg) over the required field: each algorithm is marked as meeting "
+             "it or not.")] = None,
+    allow_beyond_geometry: Annotated[bool, typer.Option(
+        "--allow-beyond-geometry", metavar=" ",
+        help="Test a field beyond the design's geometric field; directions the geometry "
+             "cannot reach count as invalid.")] = False,
+    solver: Annotated[str, typer.Option(
+        metavar="projected|coupled|both",
+        help="Slit sensors: the projected solve (the design prediction), the documents' "
+             "coupled solve, or both.")] = "projected",
 ) -> None:
     """Predict accuracy: calibrate on a simulated bench, test over the FOV, score algorithms."""
     _check_rays(rays)
     run_and_report(scene, rays=rays, step=step, fov=fov, repeats=repeats, grid=grid,
                    algorithms=algorithm, seed=seed, output=output, dry_run=dry_run,
-                   optics=optics)
+                   optics=optics, requirement_fov=requirement_fov,
+                   requirement_3sigma=requirement_3sigma,
+                   allow_beyond_geometry=allow_beyond_geometry, solver=solver)
 
 
 def demo_command(

@@ -19,6 +19,7 @@ import xarray as xr
 
 from sunsim.atomic import atomic_figure, atomic_write
 from sunsim.plots.accuracy_table import PREFERRED_SOLVER, SOLVER_TITLES
+from sunsim.plots.field import plot_three_sigma_vs_field
 
 #: long_name, units and definition of the accuracy datasets' variables (DSS and QPD).
 VARIABLES: dict[str, tuple[str, str, str]] = {
@@ -52,6 +53,15 @@ VARIABLES: dict[str, tuple[str, str, str]] = {
     "dark_reported_valid": ("dark frame gave an angle", "1",
                             "Sun 30° below the horizon: false is the pass result"),
     "sun_true": ("true sun vector", "1", "unit vector in the sensor frame"),
+    "three_sigma_field_deg": ("3σ angle error against the field radius", "deg",
+                              "3 × RMS of error_deg over every direction with max(|α|,|β|) ≤ "
+                              "field"),
+    "valid_fraction_field": ("valid frames against the field radius", "1",
+                             "share of the frames with max(|α|,|β|) ≤ field that returned an "
+                             "angle"),
+    "field": ("field half-angle", "deg", "square field max(|α|, |β|) ≤ field"),
+    "meets_requirement": ("3σ requirement met", "1",
+                          "three_sigma_deg ≤ requirement_three_sigma_deg"),
     "spot_est_mm": ("estimated spot centre", "mm", "x ↔ α, y ↔ β on the detector plane"),
     "spot_true_mm": ("true spot centre", "mm", "−h·(tan α, tan β)"),
     "ratio": ("quadrant ratio c", "1", "difference over sum of the element signals"),
@@ -97,6 +107,9 @@ CAPTIONS = {
     "error_map_coupled": "the same for the documents' coupled solve (convention mismatch, "
                          "validation report §6), on the same colour scale",
     "error_map": "mean angle error over the repeats across the FOV; red crosses: invalid",
+    "three_sigma_vs_field": "3σ against the field it is taken over: at each half-angle r, over "
+                            "every test direction with max(|α|, |β|) ≤ r; below, the share of "
+                            "those frames that returned an angle",
     "calibration": "calibration sweeps: ratio against the true spot position, raw and "
                    "gap-corrected, with each method's fitted law",
 }
@@ -254,4 +267,7 @@ def write_outputs(ds: xr.Dataset, folder: str | Path) -> list[Path]:
     norm = error_norm(ds)
     out += [plot_error_map(ds, folder / f"error_map_{s}.png", solver=s, norm=norm)
             for s in sorted(solvers, key=lambda s: s != first)]
+    if "three_sigma_field_deg" in ds:
+        out.append(plot_three_sigma_vs_field(ds, folder / "three_sigma_vs_field.png",
+                                             solver=first))
     return out

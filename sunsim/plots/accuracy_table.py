@@ -16,6 +16,7 @@ import numpy as np
 import xarray as xr
 
 from sunsim.plots.summary import Table
+from sunsim.sensors.reasons import NAMES, most_common
 
 #: How the solvers are named in tables, plots and summaries.
 SOLVER_TITLES = {
@@ -114,12 +115,19 @@ def _common_legend(ds: xr.Dataset, what: str) -> list[str]:
     step = grid_step_deg(ds)
     grid_note = (f"; on this {ds.attrs['grid']} × {ds.attrs['grid']} grid r moves in steps of "
                  f"{step:.3g}°" if step else "")
+    field = score_field_deg(ds)
     return [
-        f"err: angle between the true and the estimated sun vector, over {n} test directions × "
-        f"{r} {what} (the dark frame excluded); 3σ = 3 × RMS (the 99.73 percentile is "
+        f"err: angle between the true and the estimated sun vector, over the {n} test "
+        f"directions × {r} {what} (the dark frame excluded); RMS, 3σ, max and valid are taken "
+        f"over the square field max(|α|, |β|) ≤ {field:.1f}°, the 3σ against the field radius "
+        "is three_sigma_field_deg in accuracy.nc and three_sigma_vs_field.png; "
+        "3σ = 3 × RMS (the 99.73 percentile is "
         "p9973_deg, the mean mean_deg in accuracy.nc); 3σ ∞ rays: 3·√(RMS² − MC RMS²), the "
         "3σ with the renderer's Monte Carlo error removed, ± its 1σ statistical error.",
-        f"valid: share of test frames that returned an angle. usable FOV: the largest "
+        "valid: share of test frames that returned an angle; most common reason invalid: dark, "
+        "too dim, saturated, not band-like, two bands, clipped (band off the array's end) or "
+        "algorithm refused (docs/accuracy.md §5; per frame in the reason variable). "
+        f"usable FOV: the largest "
         f"half-width r with every direction of max(|α|, |β|) ≤ r valid in every repeat and "
         f"err < {thr}°{grid_note}; 'none': the central direction already fails.",
         "dark frame: one frame with the Sun 30° below the sensor horizon; 'rejected ✓' (no "
@@ -127,12 +135,52 @@ def _common_legend(ds: xr.Dataset, what: str) -> list[str]:
     ]
 
 
+def score_field_deg(ds: xr.Dataset) -> float:
+    """Half-angle (deg) of the field the headline scores are taken over (older datasets: the
+    tested directions)."""
+    return float(ds.attrs.get("score_field_deg", test_extent_deg(ds)))
+
+
+def field_title(ds: xr.Dataset) -> str:
+    """'3σ over the required field ±40.0° (tested ±43.0°, geometric field ±44.6°)'."""
+    a = ds.attrs
+    where = "required field" if "requirement_fov_deg" in a else "tested field"
+    text = f"scores over the {where} ±{score_field_deg(ds):.1f}°"
+    extra = []
+    if "requirement_fov_deg" in a:
+        extra.append(f"tested ±{test_extent_deg(ds):.1f}°")
+    if "geometric_field_deg" in a:
+        extra.append(f"geometric field ±{float(a['geometric_field_deg']):.1f}°"
+                     + (", run beyond it" if a.get("beyond_geometry") else ""))
+    return text + (f" ({', '.join(extra)})" if extra else "")
+
+
+def reason_cell(ds: xr.Dataset, **sel: str) -> str:
+    """The most common reason a frame returned no angle, with its share ('–' if none)."""
+    if "reason" not in ds:
+        return "–"
+    codes = ds["reason"].sel(**{k: v for k, v in sel.items() if k in ds["reason"].dims})
+    found = most_common(codes.values)
+    return "–" if found is None else f"{NAMES[found[0]].replace('_', ' ')} {found[1]:.0%}"
+
+
+def requirement_cell(ds: xr.Dataset, row: xr.Dataset) -> list[str]:
+    """'✓' or '✗' against the 3σ requirement, when one was given."""
+    if "meets_requirement" not in row:
+        return []
+    return ["✓" if bool(row["meets_requirement"]) else "✗ no"]
+
+
 def dss_tables(ds: xr.Dataset) -> list[Table]:
-    """The slit-sensor score tables: one per solver, the projected solve first."""
+    """The slit-sensor score tables: one per solver the run scored, the projected solve first."""
     thr = ds.attrs["threshold_deg"]
-    extent = test_extent_deg(ds)
-    header = ["algorithm", "RMS\nerr (°)", "3σ\nerr (°)", "3σ ∞ rays\n(°)", "max\nerr (°)",
-              "valid", f"usable FOV\nerr < {thr}°", "CRB eff.\nα/β", "dark\nframe"]
+    r = score_field_deg(ds)
+    req3 = ds.attrs.get("requirement_three_sigma_deg")
+    header = ["algorithm", "RMS\nerr (°)", f"3σ ±{r:.1f}°\nerr (°)", "3σ ∞ rays\n(°)",
+              "max\nerr (°)", "valid", "most common\nreason invalid",
+              f"usable FOV\nerr < {thr}°", "CRB eff.\nα/β", "dark\nframe"]
+    if req3 is not None:
+        header.append(f"3σ ≤\n{float(req3):g}°")
     legend_crb = (
         "CRB eff.: Cramér–Rao bound / variance of the band position over the noise repeats, "
         "median over directions, per array (1 = efficient; † above 1: below the bound, a biased "
@@ -148,11 +196,12 @@ def dss_tables(ds: xr.Dataset) -> list[Table]:
             rows.append([
                 str(alg), deg(float(row["rms_deg"])), deg(float(row["three_sigma_deg"])),
                 converged(row), deg(float(row["max_deg"])),
-                f"{vf:.0%}", usable_fov(float(row["usable_fov_deg"]), vf),
+                f"{vf:.0%}", reason_cell(ds, algorithm=alg, solver=solver),
+                usable_fov(float(row["usable_fov_deg"]), vf),
                 "/".join(efficiency(float(e)) for e in eff),
-                dark(bool(row["dark_reported_valid"]))])
+                dark(bool(row["dark_reported_valid"])), *requirement_cell(ds, row)])
         title = (f"{ds.attrs['scene']}: {SOLVER_TITLES.get(solver, solver + ' solve')}; "
-                 f"{ds.sizes['case']} test directions over ±{extent:.1f}° "
+                 f"{field_title(ds)}; {ds.sizes['case']} test directions "
                  f"× {ds.sizes['repeat']} noise repeats")
         note = SOLVER_NOTES.get(solver) or (
             f"{solver}: {ds.attrs.get(f'{solver}_convention', 'the sensor kind’s solver')}.")

@@ -41,22 +41,32 @@ from sunsim.sensors import convergence
 from sunsim.sensors.dss.algorithms import ALGORITHMS
 from sunsim.sensors.dss.calibration import fit_calibration
 from sunsim.sensors.dss.crb import crb_variance
+from sunsim.sensors.dss.field import geometric_field_deg
+from sunsim.sensors.dss.reasons import profile_reasons
 from sunsim.sensors.dss.solve import angle_between, solve_coupled, solve_projected
 from sunsim.sensors.plugins import load_plugin, run_plugin
+from sunsim.sensors.reasons import CF_FLAG_ATTRS, Reason, combine
 from sunsim.sensors.registry import SensorKind
 from sunsim.sensors.scoring import (
     DARK_SUN,
     AccuracyConfig,
     Progress,
-    default_fov_deg,
+    curve_radii_deg,
+    field_radius_deg,
+    meets_requirement,
+    resolve_field,
     run_attrs,
     score,
     sweep_angles_deg,
     test_directions_deg,
+    three_sigma_curve,
+    within,
 )
 from sunsim.transport.render import Renderer
 
-SOLVERS = ("coupled", "projected")
+#: The angle solvers; the projected solve (the design prediction) comes first.
+SOLVERS = ("projected", "coupled")
+SOLVER_FUNCTIONS = {"projected": solve_projected, "coupled": solve_coupled}
 
 
 # ---------------------------------------------------------------------- rendering + electronics
@@ -174,10 +184,17 @@ def calibrate(angles_deg: np.ndarray, p_alpha: np.ndarray, p_beta: np.ndarray) -
     return out
 
 
-def solve(est: Estimates, cals: dict) -> dict[str, np.ndarray]:
+def solvers(choice: str) -> tuple[str, ...]:
+    """The solvers a run scores: ``projected``, ``coupled`` or ``both`` (projected first)."""
+    return SOLVERS if choice == "both" else (choice,)
+
+
+def solve(est: Estimates, cals: dict, names: tuple[str, ...] = SOLVERS
+          ) -> dict[str, np.ndarray]:
     """Estimated sun vectors (..., 3) per solver; NaN where invalid or uncalibrated."""
     out = {}
-    for solver, fn in (("coupled", solve_coupled), ("projected", solve_projected)):
+    for solver in names:
+        fn = SOLVER_FUNCTIONS[solver]
         if est.sun_vector is not None:
             out[solver] = est.sun_vector
         elif cals.get(solver) is None:
@@ -187,6 +204,17 @@ def solve(est: Estimates, cals: dict) -> dict[str, np.ndarray]:
             ok = sol.converged & est.valid
             out[solver] = np.where(ok[..., None], sol.sun_vector, np.nan)
     return out
+
+
+def frame_reasons(frames: SweepReadout, labels: tuple[str, str]) -> np.ndarray:
+    """Reason codes per array (2, repeat, case) of a batch: what the firmware checks before any
+    algorithm runs (:mod:`sunsim.sensors.dss.reasons`)."""
+    return np.stack([profile_reasons(frames.dn[lab], frames.models[lab]) for lab in labels])
+
+
+def trusted(codes: np.ndarray) -> np.ndarray:
+    """Frames (repeat, case) whose two arrays both passed the firmware's checks."""
+    return np.all(codes == Reason.VALID, axis=0)
 
 
 def crb_std_px(frames: SweepReadout, label: str) -> np.ndarray:
@@ -221,14 +249,15 @@ def run_dss_accuracy(desc: SensorDescription, cfg: AccuracyConfig, *,
     """The whole calibrate → test → score workflow of a slit sensor; the labelled dataset.
 
     Dimensions: ``algorithm``, ``solver``, ``repeat``, ``case`` (test directions, the dark frame
-    excluded), ``cal_point`` (sweep angles), ``array`` (alpha, beta), ``xyz``. Angles in deg,
-    band positions in px (mm for QPD spot positions).
+    excluded), ``cal_point`` (sweep angles), ``array`` (alpha, beta), ``xyz`` and ``field``
+    (the radii of the 3σ-against-field curve). Angles in deg, band positions in px.
     """
     names = list(cfg.algorithms or ALGORITHMS)
     for name in names:
         load_plugin(name)  # unknown names fail before any rendering
     lab_a, lab_b = dss_labels(desc)
-    fov = cfg.fov_deg or default_fov_deg(desc)
+    field = resolve_field(cfg, geometric_field_deg(desc), geometric_field_deg(desc))
+    fov = field.tested_deg
     cal_deg = sweep_angles_deg(fov, cfg.step_deg)
     zeros = np.zeros_like(cal_deg)
     # an as-built unit passes its own renderer (tolerance runs)
@@ -252,55 +281,75 @@ def run_dss_accuracy(desc: SensorDescription, cfg: AccuracyConfig, *,
     n = suns.shape[0]
     test = go(np.vstack([suns, [DARK_SUN]]) if cfg.dark_check else suns, 3, "test")
     crb = np.stack([crb_std_px(test, lab)[:n] for lab in (lab_a, lab_b)])
-    radius = np.maximum(np.abs(t_a), np.abs(t_b))
+    radius = field_radius_deg(t_a, t_b)
+    ok_a, ok_b = (trusted(frame_reasons(sw, (lab_a, lab_b))) for sw in (sweep_a, sweep_b))
+    test_codes = frame_reasons(test, (lab_a, lab_b))
+    # Beyond the geometric field the whole band cannot lie on the array: a frame the checks
+    # passed there (a band's wing on the last pixels) is still not a measurement.
+    unreachable = np.append(radius > field.geometric_deg + 1e-6, False) & (test_codes == 0)
+    test_codes = np.where(unreachable, np.int8(Reason.CLIPPED), test_codes)
+    array_codes = test_codes[:, :, :n]
+    test_ok = trusted(test_codes)
+    solver_names = solvers(cfg.solver)
+    radii = curve_radii_deg(radius)
 
-    shape = (len(names), len(SOLVERS), cfg.repeats, n)
+    shape = (len(names), len(solver_names), cfg.repeats, n)
     var = {k: np.full(shape, np.nan) for k in ("error_deg", "error_alpha_deg", "error_beta_deg",
                                                "alpha_est_deg", "beta_est_deg")}
+    reason = np.zeros(shape, dtype=np.int8)
+    curve = np.full((2, len(names), len(solver_names), radii.size), np.nan)
     pos = np.full((len(names), 2, cfg.repeats, n), np.nan)
     cal_pos = np.full((len(names), 2, cfg.repeats, cal_deg.size), np.nan)
-    coeff = np.full((4, len(names), len(SOLVERS), 2), np.nan)
+    coeff = np.full((4, len(names), len(solver_names), 2), np.nan)
     stats: dict[str, np.ndarray] = {}
     eff = np.full((len(names), 2), np.nan)
-    dark_valid = np.zeros((len(names), len(SOLVERS)), dtype=bool)
+    dark_valid = np.zeros((len(names), len(solver_names)), dtype=bool)
+    inside = within(radius, field.score_deg)
     for i, name in enumerate(names):
         if progress is not None:
             progress("process", i, len(names))
-        ca = estimate(name, profiles(sweep_a.dn[lab_a]), profiles(sweep_a.dn[lab_b]),
-                      sweep_a.lit[lab_a] & sweep_a.lit[lab_b])
-        cb = estimate(name, profiles(sweep_b.dn[lab_a]), profiles(sweep_b.dn[lab_b]),
-                      sweep_b.lit[lab_a] & sweep_b.lit[lab_b])
+        ca = estimate(name, profiles(sweep_a.dn[lab_a]), profiles(sweep_a.dn[lab_b]), ok_a)
+        cb = estimate(name, profiles(sweep_b.dn[lab_a]), profiles(sweep_b.dn[lab_b]), ok_b)
         cal_pos[i] = ca.p_alpha, cb.p_beta
         cals = calibrate(cal_deg, ca.p_alpha, cb.p_beta)
-        for j, solver in enumerate(SOLVERS):
+        for j, solver in enumerate(solver_names):
             for a, cal in enumerate(cals[solver] or ()):
                 coeff[:, i, j, a] = (cal.p0_px, cal.k_px, cal.offset_deg, cal.rms_residual_px)
-        est = estimate(name, profiles(test.dn[lab_a]), profiles(test.dn[lab_b]),
-                       test.lit[lab_a] & test.lit[lab_b])
+        est = estimate(name, profiles(test.dn[lab_a]), profiles(test.dn[lab_b]), test_ok)
         pos[i] = est.p_alpha[:, :n], est.p_beta[:, :n]
         for a in range(2):
             eff[i, a] = efficiency_median(pos[i, a], crb[a])
         loo = [solve(estimate(name, profiles(test.loo_dn[lab_a][k]),
-                              profiles(test.loo_dn[lab_b][k]), est.valid), cals)
+                              profiles(test.loo_dn[lab_b][k]), est.valid), cals, solver_names)
                for k in range(convergence.BATCHES)]
-        for j, (solver, s_all) in enumerate(solve(est, cals).items()):
+        checked = combine(*array_codes)
+        for j, (solver, s_all) in enumerate(solve(est, cals, solver_names).items()):
             dark_valid[i, j] = cfg.dark_check and bool(np.isfinite(s_all[:, n:]).any())
             s_est = s_all[:, :n]
             a_est, b_est = (np.degrees(x) for x in projected_angles(s_est))
             var["alpha_est_deg"][i, j], var["beta_est_deg"][i, j] = a_est, b_est
             var["error_deg"][i, j] = angle_between(suns, s_est)
             var["error_alpha_deg"][i, j], var["error_beta_deg"][i, j] = a_est - t_a, b_est - t_b
+            refused = (checked == Reason.VALID) & ~np.isfinite(var["error_deg"][i, j])
+            reason[i, j] = np.where(refused, np.int8(Reason.ALGORITHM_REFUSED), checked)
+            curve[:, i, j] = three_sigma_curve(var["error_deg"][i, j], radius, radii)
             mc = convergence.convergence_scores(
-                suns, s_est, np.stack([h[solver][:, :n] for h in loo]))
-            for key, value in {**score(var["error_deg"][i, j], radius, cfg.threshold_deg),
-                               **mc}.items():
-                stats.setdefault(key, np.full((len(names), len(SOLVERS)), np.nan))[i, j] = value
+                suns[inside], s_est[:, inside],
+                np.stack([h[solver][:, :n][:, inside] for h in loo]))
+            for key, value in {**score(var["error_deg"][i, j], radius, cfg.threshold_deg,
+                                       field.score_deg), **mc}.items():
+                stats.setdefault(key, np.full((len(names), len(solver_names)), np.nan)
+                                 )[i, j] = value
     dims4 = ("algorithm", "solver", "repeat", "case")
     data = {k: (dims4, v, {"units": "deg"}) for k, v in var.items()}
     data.update({k: (("algorithm", "solver"), v) for k, v in stats.items()})
     for k, name in enumerate(("p0_px", "k_px", "offset_deg", "cal_rms_px")):
         data[name] = (("algorithm", "solver", "array"), coeff[k])
     data.update(
+        reason=(dims4, reason, CF_FLAG_ATTRS),
+        array_reason=(("array", "repeat", "case"), array_codes, CF_FLAG_ATTRS),
+        three_sigma_field_deg=(("algorithm", "solver", "field"), curve[0], {"units": "deg"}),
+        valid_fraction_field=(("algorithm", "solver", "field"), curve[1], {"units": "1"}),
         position_px=(("algorithm", "array", "repeat", "case"), pos, {"units": "px"}),
         valid=(("algorithm", "array", "repeat", "case"), np.isfinite(pos)),
         cal_position_px=(("algorithm", "array", "repeat", "cal_point"), cal_pos),
@@ -309,12 +358,14 @@ def run_dss_accuracy(desc: SensorDescription, cfg: AccuracyConfig, *,
         dark_reported_valid=(("algorithm", "solver"), dark_valid),
         sun_true=(("case", "xyz"), suns),
     )
-    coords = {"algorithm": names, "solver": list(SOLVERS), "array": ["alpha", "beta"],
+    if (met := meets_requirement(stats["three_sigma_deg"], cfg)) is not None:
+        data["meets_requirement"] = (("algorithm", "solver"), met)
+    coords = {"algorithm": names, "solver": list(solver_names), "array": ["alpha", "beta"],
               "repeat": np.arange(cfg.repeats), "case": np.arange(n), "xyz": ["x", "y", "z"],
               "alpha_true_deg": ("case", t_a), "beta_true_deg": ("case", t_b),
-              "cal_angle_deg": ("cal_point", cal_deg)}
+              "cal_angle_deg": ("cal_point", cal_deg), "field": ("field", radii)}
     return xr.Dataset(data, coords=coords, attrs={**attrs(desc, cfg, fov), "rays": rays,
-                                                  **budget})
+                                                  **budget, **field.attrs()})
 
 
 def attrs(desc: SensorDescription, cfg: AccuracyConfig, fov: float) -> dict:
@@ -339,3 +390,4 @@ class SlitSensor(SensorKind, kind="dss"):
     """Slit digital sun sensor over two linear arrays (α and β)."""
 
     run_accuracy = staticmethod(run_dss_accuracy)
+    geometric_field_deg = staticmethod(geometric_field_deg)
