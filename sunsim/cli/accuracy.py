@@ -56,7 +56,7 @@ def plan(desc: object, cfg: object) -> dict[str, int]:
         fov = (cfg.fov_deg or cfg.requirement_fov_deg
                or sensor_kind(desc.kind).geometric_field_deg(desc))
         cal = sweep_angles_deg(fov, cfg.step_deg)
-        directions = 2 * cal.size + np.size(test_directions_deg(cfg, float(cal[-1]))[0]) + dark
+        directions = 2 * cal.size + np.size(test_directions_deg(cfg, fov)[0]) + dark
         renders = directions
     return {"directions": int(directions), "renders": int(renders),
             "rays": int(renders) * cfg.rays}

@@ -11,7 +11,9 @@ from sunsim.errors import SunsimInputError
 
 #: Flag name -> StudyOptions field, for the settings that may also come from a study file.
 FLAGS = {"--rays": "rays", "--grid": "grid", "--step": "step_deg", "--repeats": "repeats",
-         "--albedo-rays": "albedo_rays", "--seed": "seed", "--mode": "mode"}
+         "--albedo-rays": "albedo_rays", "--seed": "seed", "--mode": "mode",
+         "--requirement-fov": "requirement_fov_deg",
+         "--requirement-3sigma": "requirement_three_sigma_deg"}
 
 
 def study_command(
@@ -39,6 +41,14 @@ def study_command(
     mode: Annotated[str | None, typer.Option(
         help="'accuracy' (render and score every point) or 'design' (closed-form figures "
              "only) \\[default: accuracy].")] = None,
+    requirement_fov: Annotated[float | None, typer.Option(
+        "--requirement-fov", metavar="DEG",
+        help="Required field half-angle (deg): every point is scored over it; a design whose "
+             "geometric field is narrower is reported as 'does not cover', not ranked. "
+             "Default: the narrowest geometric field among the points.")] = None,
+    requirement_3sigma: Annotated[float | None, typer.Option(
+        "--requirement-3sigma", metavar="DEG",
+        help="Required 3σ (deg) over the required field.")] = None,
     scheduler: Annotated[str | None, typer.Option(
         help="Dask scheduler address (tcp://HOST:PORT); default: an embedded LocalCluster.")]
     = None,
@@ -89,7 +99,9 @@ def study_command(
         raise SunsimInputError("give at least one --vary PATH=... (or a study file)",
                                field="--vary")
     flags = {"rays": rays, "grid": grid, "step_deg": step, "repeats": repeats,
-             "albedo_rays": albedo_rays, "seed": seed, "mode": mode}
+             "albedo_rays": albedo_rays, "seed": seed, "mode": mode,
+             "requirement_fov_deg": requirement_fov,
+             "requirement_three_sigma_deg": requirement_3sigma}
     file_options = spec.settings().model_dump(exclude_unset=True) if study else {}
     from_flags = {k: v for k, v in flags.items() if v is not None}
     try:
@@ -127,8 +139,11 @@ def study_command(
     finally:
         bar.stop()
     plots = write_study_plots(ds, output.with_suffix(".plots"))
+    from sunsim.plots.study_ranking import ranking_table
+    from sunsim.plots.summary import variable_tables
+
     summary = write_summary(ds, output.with_suffix(".md"), plots, files=[output],
-                            title=f"{desc.name}: trade study")
+                            title=f"{desc.name}: trade study", tables=[ranking_table(ds), *variable_tables(ds)])
     console.print(f"wrote {output} ({ds.attrs.get('points_done')} points), "
                   f"{len(plots)} plots in {output.with_suffix('.plots')} and {summary}")
 
@@ -156,9 +171,27 @@ def print_plan(console: object, desc: object, spec: object, output: Path,
         console.print(line + "closed-form figures only, no renders; a few seconds")
     else:
         console.print(line + estimate_line(renders, rays, len(planned), workers))
+        console.print(coverage_line(desc, options, planned), highlight=False)
     console.print(f"would write {output}, {output.with_suffix('.points')}/, "
                   f"{output.with_suffix('.plots')}/ and {output.with_suffix('.md')}",
                   highlight=False)
+
+
+def coverage_line(desc: object, options: object, planned: list) -> str:
+    """Which field the points are scored over, and which cannot reach it."""
+    from sunsim.description.loading import apply_updates
+    from sunsim.experiments.design_point import covers
+    from sunsim.experiments.study_store import describe_point
+
+    field = options.requirement_fov_deg
+    short = [describe_point(p.values) for p in planned
+             if not covers(apply_updates(desc, p.values), field)]
+    text = f"every point is scored over the field ±{field:g}° (max(|α|, |β|))"
+    if short:
+        text += (f"; {len(short)} point(s) do not cover it (geometric field narrower), "
+                 "reported as 'does not cover', not ranked: " + "; ".join(short[:8])
+                 + (" …" if len(short) > 8 else ""))
+    return text
 
 
 def register(app: typer.Typer) -> None:

@@ -17,7 +17,8 @@ from sunsim.experiments.accuracy import run_accuracy
 from sunsim.frame import sun_vector_deg
 from sunsim.sensors.design import axis_summaries
 from sunsim.sensors.dss.accuracy import dss_labels, estimate, profiles
-from sunsim.sensors.scoring import AccuracyConfig
+from sunsim.sensors.reasons import CF_FLAG_ATTRS, Reason, most_common
+from sunsim.sensors.scoring import AccuracyConfig, field_radius_deg, three_sigma_curve
 
 #: Earth used for the albedo-induced error when the scene has none: 500 km, a = 0.3, the nadir
 #: 100° from the boresight in the XZ plane. Its limb (68° radius) then sits 32° off the
@@ -29,7 +30,18 @@ DEFAULT_EARTH = {"altitude_km": 500.0, "albedo": 0.3,
 ALBEDO_GRID = 5
 ALBEDO_DIRECTIONS = ALBEDO_GRID**2
 ACCURACY_KEYS = ("rays", "step_deg", "fov_deg", "repeats", "grid", "random_cases", "algorithms",
-                 "threshold_deg")
+                 "threshold_deg", "requirement_fov_deg", "requirement_three_sigma_deg")
+#: Field radii (deg) of a study's 3σ-against-field curve: one coordinate every point shares.
+STUDY_FIELD_DEG = np.arange(5.0, 90.0, 5.0)
+
+
+def covers(desc: SensorDescription, field_deg: float | None) -> bool:
+    """Whether the design's geometric field reaches ``field_deg`` (True without a field)."""
+    from sunsim.sensors.registry import sensor_kind
+
+    if field_deg is None:
+        return True
+    return sensor_kind(desc.kind).geometric_field_deg(desc) >= field_deg - 1e-6
 
 
 def design_point_dataset(desc: SensorDescription, options: dict[str, Any]) -> xr.Dataset:
@@ -43,18 +55,34 @@ def design_point_dataset(desc: SensorDescription, options: dict[str, Any]) -> xr
     if "algorithms" in cfg_fields:
         cfg_fields["algorithms"] = tuple(cfg_fields["algorithms"])
     cfg = AccuracyConfig(**cfg_fields, seed=int(options.get("seed", 0)))
+    # A design that cannot reach the required field is tested over its own field, and its
+    # headline scores are left out: it is reported as "does not cover", never ranked.
+    covered = covers(desc, cfg.requirement_fov_deg)
+    if not covered:
+        cfg = cfg.model_copy(update={"requirement_fov_deg": None, "fov_deg": None})
     acc = run_accuracy(desc, cfg)
     proj = acc.sel(solver="projected")
     axis_err = np.stack([proj["error_alpha_deg"], proj["error_beta_deg"]], axis=1)
     rms_axis = np.sqrt(np.nanmean(axis_err**2, axis=(2, 3)))
+    headline = (lambda v: v) if covered else (lambda v: np.full_like(v, np.nan))
     data = {
-        "rms_error_deg": (("algorithm",), proj["rms_deg"].values),
-        "three_sigma_deg": (("algorithm",), proj["three_sigma_deg"].values),
-        "max_error_deg": (("algorithm",), proj["max_deg"].values),
+        "rms_error_deg": (("algorithm",), headline(proj["rms_deg"].values)),
+        "three_sigma_deg": (("algorithm",), headline(proj["three_sigma_deg"].values)),
+        "max_error_deg": (("algorithm",), headline(proj["max_deg"].values)),
+        "valid_fraction": (("algorithm",), headline(proj["valid_fraction"].values)),
         "usable_fov_deg": (("algorithm",), proj["usable_fov_deg"].values),
         "rms_axis_error_deg": (("algorithm", "axis"), rms_axis),
         "crb_efficiency": (("algorithm", "axis"), acc["crb_efficiency"].values),
+        "three_sigma_field_deg": (("algorithm", "field"), study_curve(proj)),
+        "most_common_reason": (("algorithm",), np.array(
+            [_most_common_code(proj["reason"].sel(algorithm=a).values)
+             for a in acc["algorithm"].values], dtype=np.int8), CF_FLAG_ATTRS),
+        "covers_requirement": ((), np.int8(covered)),
+        "tested_field_deg": ((), float(acc.attrs["tested_field_deg"])),
+        "geometric_field_deg": ((), float(acc.attrs["geometric_field_deg"])),
     }
+    if "meets_requirement" in proj and covered:
+        data["meets_requirement"] = (("algorithm",), proj["meets_requirement"].values)
     data.update(design_figures(desc))
     data.update(_signal_and_stray(desc, cfg))
     albedo_rays = int(options.get("albedo_rays", 0))
@@ -62,10 +90,28 @@ def design_point_dataset(desc: SensorDescription, options: dict[str, Any]) -> xr
         data["albedo_error_deg"] = (("algorithm",), _albedo_error(
             desc, acc, cfg, albedo_rays, options.get("earth")))
     ds = xr.Dataset(data, coords={"algorithm": acc["algorithm"].values,
-                                  "axis": ["alpha", "beta"]})
+                                  "axis": ["alpha", "beta"], "field": STUDY_FIELD_DEG})
     ds.attrs.update({"rays": cfg.rays, "seed": cfg.seed, "albedo_rays": albedo_rays,
                      "solver": "projected"})
     return ds
+
+
+def study_curve(proj: xr.Dataset) -> np.ndarray:
+    """3σ (algorithm, field) on :data:`STUDY_FIELD_DEG`, NaN past the point's tested field (a
+    field it did not test) — so that every design's curve sits on one coordinate."""
+    radius = field_radius_deg(proj["alpha_true_deg"].values, proj["beta_true_deg"].values)
+    tested = float(radius.max())
+    out = np.full((proj.sizes["algorithm"], STUDY_FIELD_DEG.size), np.nan)
+    for i, alg in enumerate(proj["algorithm"].values):
+        out[i], _ = three_sigma_curve(proj["error_deg"].sel(algorithm=alg).values, radius,
+                                      STUDY_FIELD_DEG)
+    out[:, STUDY_FIELD_DEG > tested + 1e-6] = np.nan
+    return out
+
+
+def _most_common_code(codes: np.ndarray) -> int:
+    found = most_common(codes)
+    return int(Reason.VALID) if found is None else int(found[0])
 
 
 def design_figures(desc: SensorDescription) -> dict:

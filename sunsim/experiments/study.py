@@ -71,6 +71,9 @@ def plan(desc: SensorDescription, spec: StudySpec) -> tuple[StudyOptions, list[P
             except SunsimInputError as exc:
                 reason = exc.reason if exc.field == name else str(exc)
                 raise SunsimInputError(reason, field=f"--vary {name}") from None
+    if options.mode == "accuracy":
+        options = options.model_copy(update={"requirement_fov_deg": score_field_deg(
+            desc, points, options)})
     settings = options.model_dump(mode="json")
     if options.mode == "design":  # closed-form figures: the description alone makes them
         settings = {"mode": "design"}
@@ -85,6 +88,21 @@ def plan(desc: SensorDescription, spec: StudySpec) -> tuple[StudyOptions, list[P
         record = store.provenance(updated, settings, seed)
         planned.append(PlannedPoint(point, store.key_of(record), record))
     return options, planned
+
+
+def score_field_deg(desc: SensorDescription, points: list[dict[str, Any]],
+                    options: StudyOptions) -> float:
+    """The one field (deg) every design point of a study is scored over: the required field,
+    else the tested ``fov_deg``, else the narrowest geometric field among the points (so that
+    no ranking compares a design over a field another cannot reach)."""
+    from sunsim.sensors.registry import sensor_kind
+
+    if options.requirement_fov_deg is not None:
+        return options.requirement_fov_deg
+    if options.fov_deg is not None:
+        return options.fov_deg
+    kind = sensor_kind(desc.kind)
+    return round(min(kind.geometric_field_deg(apply_updates(desc, p)) for p in points), 2)
 
 
 def check_spec(desc: SensorDescription, spec: StudySpec) -> None:
@@ -154,6 +172,8 @@ def _study_attrs(desc: SensorDescription, spec: StudySpec, options: StudyOptions
     return {
         **study_attrs(desc, list(spec.vary), settings, DEFAULT_EARTH),
         "points_total": total, "settings": json.dumps(settings, sort_keys=True),
+        **({"score_field_deg": options.requirement_fov_deg}
+           if options.requirement_fov_deg is not None else {}),
         "versions": json.dumps(store.versions(), sort_keys=True),
         "study_key": store.key_of({"scene": desc.model_dump(mode="json"),
                                    "settings": settings, "versions": store.versions()}),
@@ -260,6 +280,8 @@ def compute_points(desc: SensorDescription, todo: list[PlannedPoint], options: S
     else:
         client = Client(scheduler)
     best: dict | None = None
+    field = options.requirement_fov_deg
+    label = "3σ" if field is None else f"3σ over ±{field:g}° (deg)"
     try:
         futures = {client.submit(_guarded, evaluate, scene_toml, p.values, point_options,
                                  threads, retries=3, pure=False, key=f"point-{p.key}"): p
@@ -275,10 +297,12 @@ def compute_points(desc: SensorDescription, todo: list[PlannedPoint], options: S
                                    planned.record, planned.values)
             assembler.add(planned.values, ds)
             done += 1
-            score = float(ds["rms_error_deg"].min()) if "rms_error_deg" in ds else None
-            if score is not None and np.isfinite(score) and (best is None
-                                                             or score < best["rms"]):
-                best = {"rms": score, **planned.values}
+            # Only points that cover the study's one score field are ranked (its NaN
+            # headline leaves the others out).
+            score = (float(ds["three_sigma_deg"].min()) if "three_sigma_deg" in ds
+                     and np.isfinite(ds["three_sigma_deg"]).any() else None)
+            if score is not None and (best is None or score < best[label]):
+                best = {label: score, **planned.values}
             if assembler.due():
                 assembler.write(output, attrs)
             if progress:

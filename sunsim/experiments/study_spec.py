@@ -37,6 +37,10 @@ class StudyOptions(Settings):
     random_cases: Annotated[int, Field(ge=0, le=1_000_000)] = 0
     algorithms: tuple[str, ...] | None = None
     threshold_deg: Annotated[float, Field(gt=0.0)] = 0.5
+    # The required field and 3σ (docs/accuracy.md §4): every design is scored over the same
+    # field; one the geometry cannot reach is reported as "does not cover", not ranked.
+    requirement_fov_deg: Annotated[float, Field(gt=0.0, lt=89.0)] | None = None
+    requirement_three_sigma_deg: Annotated[float, Field(gt=0.0)] | None = None
     earth: Earth | None = None
 
     @classmethod

@@ -116,12 +116,16 @@ def default_fov_deg(desc: SensorDescription) -> float:
 
 
 def sweep_angles_deg(fov_deg: float, step_deg: float) -> np.ndarray:
-    """Symmetric sweep ``−n·step … n·step`` (deg) with n·step ≤ fov."""
+    """Symmetric sweep ``−fov, −n·step … n·step, fov`` (deg): the step's multiples inside the
+    field, and the field's edges, so that the calibration covers the whole tested field."""
     n = math.floor(fov_deg / step_deg + 1e-9)
     if n < 2:
         raise SunsimInputError(f"step {step_deg} deg leaves fewer than 5 sweep points in "
                                f"±{fov_deg:.3g} deg", field="step_deg")
-    return np.arange(-n, n + 1) * step_deg
+    inner = np.arange(-n, n + 1) * step_deg
+    if fov_deg - n * step_deg > 1e-6 * step_deg:
+        inner = np.concatenate([[-fov_deg], inner, [fov_deg]])
+    return inner
 
 
 def test_directions_deg(cfg: AccuracyConfig, fov_deg: float) -> tuple[np.ndarray, np.ndarray]:

@@ -43,6 +43,7 @@ from sunsim.sensors.dss.calibration import fit_calibration
 from sunsim.sensors.dss.crb import crb_variance
 from sunsim.sensors.dss.field import geometric_field_deg
 from sunsim.sensors.dss.reasons import profile_reasons
+from sunsim.sensors.dss.settings import derive_settings
 from sunsim.sensors.dss.solve import angle_between, solve_coupled, solve_projected
 from sunsim.sensors.plugins import load_plugin, run_plugin
 from sunsim.sensors.reasons import CF_FLAG_ATTRS, Reason, combine
@@ -262,7 +263,7 @@ def run_dss_accuracy(desc: SensorDescription, cfg: AccuracyConfig, *,
     zeros = np.zeros_like(cal_deg)
     # an as-built unit passes its own renderer (tolerance runs)
     renderer = renderer or Renderer(desc, optics=cfg.optics)
-    t_a, t_b = test_directions_deg(cfg, float(cal_deg[-1]))
+    t_a, t_b = test_directions_deg(cfg, fov)
     rays, budget = convergence.line_array_budget(
         renderer, desc, cfg.rays if "rays" in cfg.model_fields_set else None, fov,
         2 * cal_deg.size + t_a.size + 1, 10 * cfg.seed + 9)
@@ -391,3 +392,4 @@ class SlitSensor(SensorKind, kind="dss"):
 
     run_accuracy = staticmethod(run_dss_accuracy)
     geometric_field_deg = staticmethod(geometric_field_deg)
+    derive_settings = staticmethod(derive_settings)

@@ -35,13 +35,13 @@ def desc():
 @pytest.fixture(scope="module")
 def ds(desc):
     cfg = AccuracyConfig(rays=10_000, step_deg=4.0, fov_deg=40.0, repeats=2, grid=9,
-                         algorithms=ALGORITHMS, seed=3)
+                         algorithms=ALGORITHMS, seed=3, solver="both")
     return run_accuracy(desc, cfg)
 
 
 def test_dataset_dims_and_scores(ds):
     assert dict(ds.sizes) == {"algorithm": 3, "solver": 2, "repeat": 2, "case": 81, "array": 2,
-                              "cal_point": 21, "xyz": 3}
+                              "cal_point": 21, "xyz": 3, "field": 5}
     assert list(ds["algorithm"].values) == list(ALGORITHMS)
     assert ds["error_deg"].dims == ("algorithm", "solver", "repeat", "case")
     # truth is in the grid: the sun vectors are unit and span the tested square
@@ -57,6 +57,16 @@ def test_dataset_dims_and_scores(ds):
         assert float(row["three_sigma_deg"]) == pytest.approx(3 * float(row["rms_deg"]))
         assert float(row["valid_fraction"]) > 0.5
         assert float(row["usable_fov_deg"]) > 0
+
+
+def test_whole_field_point_of_the_curve_is_the_headline_and_every_frame_has_a_reason(ds):
+    """The curve's outermost radius is the tested field, so its 3σ is the headline 3σ; a frame
+    carries a non-zero reason exactly when it returned no angle."""
+    assert float(ds["field"].max()) == pytest.approx(40.0)
+    outer = ds["three_sigma_field_deg"].sel(field=40.0, method="nearest")
+    assert np.allclose(outer.values, ds["three_sigma_deg"].values, rtol=1e-12)
+    assert ((ds["reason"].values != 0) == ~np.isfinite(ds["error_deg"].values)).all()
+    assert ds.attrs["tested_field_deg"] == 40.0 and ds.attrs["geometric_field_deg"] > 40.0
 
 
 def test_projected_solver_beats_coupled_off_axis(ds):
