@@ -1,5 +1,5 @@
 """The 3σ against the field radius: the figure and the table that say over which field a 3σ
-holds (docs/accuracy.md §4).
+holds (docs/accuracy.md §5).
 
 At each radius r the 3σ is 3 × RMS of the angle error over every test frame whose direction
 lies in the square field max(|α|, |β|) ≤ r; the lower panel is the share of those frames that
