@@ -120,9 +120,43 @@ def print_tables(console: object, ds: object) -> None:
         console.print()
 
 
+def apply_sets(desc: object, sets: list[str] | None) -> object:
+    """The scene with ``--set PATH=VALUE`` changes applied (any dotted scene path, ``[*]`` for
+    every list entry), validated; one-line errors name ``--set PATH``."""
+    from sunsim.description.loading import apply_updates
+    from sunsim.experiments.study_spec import parse_vary
+
+    updates = {}
+    for item in sets or []:
+        try:
+            path, values = parse_vary(item)
+        except SunsimInputError as exc:
+            raise SunsimInputError(exc.reason.replace("PATH=START:STOP:NUM or ", ""),
+                                   field="--set") from None
+        if len(values) != 1:
+            raise SunsimInputError("give one value, PATH=VALUE", field=f"--set {path}")
+        updates[path] = values[0]
+    if not updates:
+        return desc
+    try:
+        return apply_updates(desc, updates)
+    except SunsimInputError as exc:
+        raise SunsimInputError(exc.reason, field=f"--set {exc.field}") from None
+
+
+def changed_suffix(sets: list[str] | None) -> str:
+    """'-set-1a2b3c4d' for a scene changed by --set (its default output folder must not be the
+    unchanged scene's), '' otherwise."""
+    import hashlib
+
+    if not sets:
+        return ""
+    return "-set-" + hashlib.sha256("\n".join(sets).encode()).hexdigest()[:8]
+
+
 def check_field(desc: object, cfg: object) -> object:
     """The run's fields (:class:`~sunsim.sensors.scoring.ScoreField`), refusing a field beyond
-    the design's geometry before any work (docs/accuracy.md §4)."""
+    the design's geometry before any work (docs/accuracy.md §5)."""
     from sunsim.sensors.registry import sensor_kind
     from sunsim.sensors.scoring import resolve_field
 
@@ -146,7 +180,8 @@ def run_and_report(scene: str, *, rays: int, step: float, fov: float | None, rep
                    output: Path | None, dry_run: bool = False, optics: str = "auto",
                    requirement_fov: float | None = None,
                    requirement_3sigma: float | None = None,
-                   allow_beyond_geometry: bool = False, solver: str = "projected") -> None:
+                   allow_beyond_geometry: bool = False, solver: str = "projected",
+                   sets: list[str] | None = None) -> None:
     """Run the workflow with rich progress bars, print the score tables, write the outputs and
     ``summary.md``; with ``dry_run`` only print what the run would render."""
     from sunsim.atomic import check_writable, safe_name
@@ -164,10 +199,10 @@ def run_and_report(scene: str, *, rays: int, step: float, fov: float | None, rep
         raise SunsimInputError(exc.reason, field=CONFIG_FLAGS.get(exc.field, exc.field)
                                ) from None
     console = wide_console()
-    desc = load(scene)
+    desc = apply_sets(load(scene), sets)
     check_algorithms(desc.kind, cfg.algorithms)  # before any progress bar starts
     field = check_field(desc, cfg)
-    folder = output or Path("renders/accuracy") / safe_name(desc.name)
+    folder = output or Path("renders/accuracy") / (safe_name(desc.name) + changed_suffix(sets))
     if dry_run:
         p = plan(desc, cfg)
         console.print(f"{desc.name} ({desc.kind}): {p['directions']:,} sun directions; "
@@ -193,7 +228,7 @@ def run_and_report(scene: str, *, rays: int, step: float, fov: float | None, rep
     written = write_accuracy_outputs(ds, folder)
     summary = write_summary(
         ds, folder / "summary.md", captions(written),
-        title=f"{desc.name}: predicted accuracy", tables=accuracy_tables(ds),
+        title=f"{desc.name}: predicted accuracy", tables=[*accuracy_tables(ds), *field_tables(ds)],
         files=[p for p in written if p.suffix != ".png"],
         notes=[f"`sunsim accuracy {scene} --rays {rays} --step {step:g} --grid {grid} "
                f"--repeats {repeats} --seed {seed}"
@@ -202,6 +237,7 @@ def run_and_report(scene: str, *, rays: int, step: float, fov: float | None, rep
                + (f" --requirement-3sigma {requirement_3sigma:g}" if requirement_3sigma else "")
                + (" --allow-beyond-geometry" if allow_beyond_geometry else "")
                + (f" --solver {solver}" if solver != "projected" else "")
+               + "".join(f" --set '{x}'" for x in sets or ())
                + "".join(f" --algorithm {a}" for a in algorithms or ()) + "`",
                settings_line(ds) + "."])
     print_tables(console, ds)
@@ -211,6 +247,16 @@ def run_and_report(scene: str, *, rays: int, step: float, fov: float | None, rep
                       "directions past it count as invalid", highlight=False)
     console.print(f"wrote {', '.join(str(p) for p in [*written, summary])}", highlight=False)
     console.print(f"finished in {time.perf_counter() - start:.1f} s")
+
+
+def field_tables(ds: object) -> list:
+    """The 3σ-against-field table of the preferred solver, when the run made the curve."""
+    from sunsim.plots.accuracy_table import solver_order
+    from sunsim.plots.field import field_table
+
+    if "three_sigma_field_deg" not in ds:
+        return []
+    return [field_table(ds, solver_order(ds)[0] if "solver" in ds.dims else None)]
 
 
 def check_algorithms(kind: str, names: tuple[str, ...] | None) -> None:
@@ -290,6 +336,10 @@ def accuracy_command(
         metavar="projected|coupled|both",
         help="Slit sensors: the projected solve (the design prediction), the documents' "
              "coupled solve, or both.")] = "projected",
+    set_: Annotated[list[str] | None, typer.Option(
+        "--set", metavar="PATH=VALUE",
+        help="Change a scene field before the run (repeatable), e.g. --set mask.height=3 "
+             "--set 'mask.openings[*].width=0.04'.")] = None,
 ) -> None:
     """Predict accuracy: calibrate on a simulated bench, test over the FOV, score algorithms."""
     _check_rays(rays)
@@ -297,7 +347,7 @@ def accuracy_command(
                    algorithms=algorithm, seed=seed, output=output, dry_run=dry_run,
                    optics=optics, requirement_fov=requirement_fov,
                    requirement_3sigma=requirement_3sigma,
-                   allow_beyond_geometry=allow_beyond_geometry, solver=solver)
+                   allow_beyond_geometry=allow_beyond_geometry, solver=solver, sets=set_)
 
 
 def demo_command(

@@ -106,10 +106,11 @@ def apply_updates(desc: SensorDescription, updates: dict[str, Any]) -> SensorDes
     """Replace fields given as dotted paths (``mask.openings[0].width``) and revalidate.
 
     A section the scene lacks (``earth.nadir`` on a scene without ``[earth]``) is created; the
-    validation then names any field it still needs.
+    validation then names any field it still needs. ``[*]`` stands for every entry of a list
+    (``mask.openings[*].width``: both slits of a DSS).
     """
     data = desc.model_dump(mode="json", exclude_none=True)
-    for path, value in updates.items():
+    for path, value in expand_wildcards(data, updates).items():
         parts = parse_path(path)
         node: Any = data
         spec: Any = SensorDescription
@@ -149,6 +150,25 @@ def apply_updates(desc: SensorDescription, updates: dict[str, Any]) -> SensorDes
             else:
                 node = node[key]
     return validate(data)
+
+
+def expand_wildcards(data: dict, updates: dict[str, Any]) -> dict[str, Any]:
+    """``{"a.b[*].c": v}`` → ``{"a.b[0].c": v, "a.b[1].c": v, …}`` over the list in ``data``."""
+    out: dict[str, Any] = {}
+    for path, value in updates.items():
+        if "[*]" not in path:
+            out[path] = value
+            continue
+        head, tail = path.split("[*]", 1)
+        node: Any = data
+        for key in parse_path(head):
+            node = node.get(key) if isinstance(node, dict) else None
+        if not isinstance(node, list) or not node:
+            raise SunsimInputError(f"{head} is not a list of the scene; [*] needs one",
+                                   field=path)
+        out.update(expand_wildcards(data, {f"{head}[{i}]{tail}": value
+                                           for i in range(len(node))}))
+    return out
 
 
 def parse_path(path: str) -> list[str | int]:

@@ -119,14 +119,14 @@ def _common_legend(ds: xr.Dataset, what: str) -> list[str]:
     return [
         f"err: angle between the true and the estimated sun vector, over the {n} test "
         f"directions × {r} {what} (the dark frame excluded); RMS, 3σ, max and valid are taken "
-        f"over the square field max(|α|, |β|) ≤ {field:.1f}°, the 3σ against the field radius "
-        "is three_sigma_field_deg in accuracy.nc and three_sigma_vs_field.png; "
+        f"over the square field max(|α|, |β|) ≤ {field:.1f}° (RMS = 3σ / 3 is rms_deg in "
+        "accuracy.nc); the 3σ against the field radius is three_sigma_field_deg in accuracy.nc and three_sigma_vs_field.png; "
         "3σ = 3 × RMS (the 99.73 percentile is "
         "p9973_deg, the mean mean_deg in accuracy.nc); 3σ ∞ rays: 3·√(RMS² − MC RMS²), the "
         "3σ with the renderer's Monte Carlo error removed, ± its 1σ statistical error.",
         "valid: share of test frames that returned an angle; most common reason invalid: dark, "
         "too dim, saturated, not band-like, two bands, clipped (band off the array's end) or "
-        "algorithm refused (docs/accuracy.md §5; per frame in the reason variable). "
+        "algorithm refused (docs/accuracy.md §6; per frame in the reason variable). "
         f"usable FOV: the largest "
         f"half-width r with every direction of max(|α|, |β|) ≤ r valid in every repeat and "
         f"err < {thr}°{grid_note}; 'none': the central direction already fails.",
@@ -176,8 +176,8 @@ def dss_tables(ds: xr.Dataset) -> list[Table]:
     thr = ds.attrs["threshold_deg"]
     r = score_field_deg(ds)
     req3 = ds.attrs.get("requirement_three_sigma_deg")
-    header = ["algorithm", "RMS\nerr (°)", f"3σ ±{r:.1f}°\nerr (°)", "3σ ∞ rays\n(°)",
-              "max\nerr (°)", "valid", "most common\nreason invalid",
+    header = ["algorithm", f"3σ ±{r:.1f}°\nerr (°)", "3σ ∞ rays\n(°)",
+              "max\nerr (°)", "valid", "invalid: most\ncommon reason",
               f"usable FOV\nerr < {thr}°", "CRB eff.\nα/β", "dark\nframe"]
     if req3 is not None:
         header.append(f"3σ ≤\n{float(req3):g}°")
@@ -194,7 +194,7 @@ def dss_tables(ds: xr.Dataset) -> list[Table]:
             eff = ds["crb_efficiency"].sel(algorithm=alg).values
             vf = float(row["valid_fraction"])
             rows.append([
-                str(alg), deg(float(row["rms_deg"])), deg(float(row["three_sigma_deg"])),
+                str(alg), deg(float(row["three_sigma_deg"])),
                 converged(row), deg(float(row["max_deg"])),
                 f"{vf:.0%}", reason_cell(ds, algorithm=alg, solver=solver),
                 usable_fov(float(row["usable_fov_deg"]), vf),
@@ -220,7 +220,8 @@ def qpd_tables(ds: xr.Dataset) -> list[Table]:
     """The QPD method table (one solver: the pinhole law s ∝ (−x, −y, h))."""
     thr = ds.attrs["threshold_deg"]
     header = ["method", "RMS\nerr (°)", "3σ\nerr (°)", "3σ ∞ rays\n(°)", "p99.73\nerr (°)",
-              "max\nerr (°)", "valid", f"usable FOV\nerr < {thr}°", "dark\nframe"]
+              "max\nerr (°)", "valid", "most common\nreason invalid",
+              f"usable FOV\nerr < {thr}°", "dark\nframe"]
     rows = []
     for method in ds["algorithm"].values:
         row = ds.sel(algorithm=method)
@@ -228,7 +229,8 @@ def qpd_tables(ds: xr.Dataset) -> list[Table]:
         rows.append([str(method), deg(float(row["rms_deg"])),
                      deg(float(row["three_sigma_deg"])), converged(row),
                      *(deg(float(row[k])) for k in ("p9973_deg", "max_deg")),
-            f"{vf:.0%}", usable_fov(float(row["usable_fov_deg"]), vf, 2),
+            f"{vf:.0%}", reason_cell(ds, algorithm=method),
+            usable_fov(float(row["usable_fov_deg"]), vf, 2),
             dark(bool(row["dark_reported_valid"]))])
     extent = test_extent_deg(ds)
     title = (f"{ds.attrs['scene']}: angle error, pinhole solve s ∝ (−x, −y, h); "

@@ -57,13 +57,13 @@ def test_dss_tables_explain_themselves(dss_ds):
     projected, coupled = accuracy_tables(dss_ds)
     assert "projected solve" in projected.title
     assert "documents' coupled solve (convention mismatch, see report §6)" in coupled.title
-    assert all("(°)" in h for h in projected.header[1:5])
-    assert "3σ ∞ rays" in projected.header[3]
+    assert all("(°)" in h for h in projected.header[1:4])
+    assert "3σ ∞ rays" in projected.header[2]
     cells = [c for row in projected.rows for c in row]
     assert "rejected ✓" in cells
     assert "invalid" not in cells
-    assert "none" in [row[7] for row in coupled.rows]  # usable FOV 0 -> 'none', not '±0.0°'
-    eff = [row[8] for row in projected.rows]
+    assert "none" in [row[6] for row in coupled.rows]  # usable FOV 0 -> 'none', not '±0.0°'
+    eff = [row[7] for row in projected.rows]
     assert eff == ["n/a/1.30†", "<0.01/0.80"]
     legend = " ".join(projected.legend)
     for word in ("3σ = 3 × RMS", "usable FOV", "dark frame", "CRB eff."):
