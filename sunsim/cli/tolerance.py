@@ -15,6 +15,10 @@ def tolerance_command(
     n: Annotated[int, typer.Option("-n", "--units", help="As-built units to draw.", min=1)] = 50,
     requirement: Annotated[float, typer.Option(
         help="Requirement on the 3σ (deg) for the yield.")] = 0.5,
+    requirement_fov: Annotated[float | None, typer.Option(
+        "--requirement-fov", metavar="DEG",
+        help="Field half-angle (deg) every unit is scored over, max(|α|, |β|) ≤ DEG; default: "
+             "the nominal design's band field.")] = None,
     reference: Annotated[float | None, typer.Option(
         help="A published 3σ (deg) to place in the distribution; default: the requirement.")]
     = None,
@@ -44,6 +48,8 @@ def tolerance_command(
     per-unit 3σ with the drawn values, the distribution, the yield against the requirement
     and a sensitivity ranking. A rerun reuses the units already on disk (same scene,
     tolerances, settings and seed)."""
+    import math
+
     import numpy as np
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
@@ -52,6 +58,7 @@ def tolerance_command(
     from sunsim.description.loading import load
     from sunsim.experiments.study import StudyOptions
     from sunsim.experiments.tolerance import (
+        check_field,
         percentile_of,
         run_tolerance,
         unit_scores,
@@ -65,7 +72,8 @@ def tolerance_command(
         raise SunsimInputError("the scene has no [tolerances] table", field="SCENE")
     output = output or Path("renders/tolerance") / f"{desc.name}.nc"
     options = StudyOptions(rays=rays, grid=grid, step_deg=step, repeats=repeats, seed=seed,
-                           albedo_rays=0)
+                           albedo_rays=0, requirement_fov_deg=requirement_fov)
+    check_field(desc, requirement_fov)  # before any work, --dry-run included
     console = wide_console()
     if dry_run:
         print_plan(console, desc, n, options, output, workers)
@@ -95,7 +103,8 @@ def tolerance_command(
     console.print(f"{label}: 3σ median {float(np.median(done)):.3g}°, "
                   f"yield {yield_fraction(values, requirement):.0%} at ≤ {requirement:g}°; "
                   f"{ref:g}° is the {percentile_of(values, ref):.0f}th percentile of "
-                  f"{done.size} units")
+                  f"{done.size} units, each scored over the field "
+                  f"±{float(ds.attrs.get('score_field_deg', math.nan)):.1f}°")
     summary = write_summary(ds, output.with_suffix(".md"), plots, files=[output],
                             title=f"{desc.name}: tolerance Monte Carlo ({done.size} units)")
     console.print(f"wrote {output}, {len(plots)} plots in {output.with_suffix('.plots')} and "

@@ -55,14 +55,21 @@ class Electronics(StrictModel):
     # the ADC range above the offset (a firmware choice; 0.7 leaves head-room for noise).
     auto_exposure: bool = False
     auto_exposure_target: Annotated[float, Field(gt=0.0, le=1.0)] = 0.7
-    max_exposure_code: Annotated[int, Field(ge=0, le=255)] = 255
+    # Firmware settings of one design (docs/hardware.md §1.7). None (default): derived from the
+    # nominal design by the sensor kind when a run starts (sunsim/sensors/settings.py; the slit
+    # sensor's rule in sunsim/sensors/dss/settings.py), so a changed slit, height or glass gets
+    # its own values instead of a preset's. A value given here is kept (and recorded as
+    # explicit). A kind that derives nothing falls back to EXP 255, 5 % and no shape test
+    # (sunsim/electronics/line_array.py).
+    # The auto-exposure ceiling: the longest exposure (EXP byte) an in-field Sun can need.
+    max_exposure_code: Annotated[int, Field(ge=0, le=255)] | None = None
     # "Not illuminated" when the peak signal above the offset is below this fraction of the
     # ADC range (the Chum unit then reports band centre 5, docs/hardware.md §1.9).
-    illumination_threshold: Fraction = 0.05
-    # Sun presence by shape (docs/hardware.md §1.7): a frame is lit only if at most this many
-    # pixels lie above half its peak (above the offset). The slit's sun band is narrow, the sunlit
-    # Earth a plateau over hundreds of pixels that brightness alone cannot always reject at the
-    # exposure ceiling. None: no shape test (spot and diode sensors; a DSS preset sets its value).
+    illumination_threshold: Fraction | None = None
+    # Sun presence by shape: a frame is lit only if at most this many pixels lie above half
+    # its peak (above the offset). The slit's sun band is narrow, the sunlit Earth a plateau
+    # over hundreds of pixels that brightness alone cannot always reject at the exposure
+    # ceiling.
     sun_band_max_width_px: Annotated[int, Field(ge=1)] | None = None
     # Seeds the PRNU/DSNU maps: one value per physical unit.
     unit_seed: Annotated[int, Field(ge=0)] = 0

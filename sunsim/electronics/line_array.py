@@ -30,6 +30,13 @@ from sunsim.description.electronics import Electronics
 from sunsim.description.model import SensorDescription
 from sunsim.transport.spectrum import DetectorBand
 
+#: Neutral fallbacks of the design-derived ``[electronics]`` fields (None in the scene) for a
+#: sensor kind that derives nothing (sunsim/sensors/settings.py): no exposure ceiling below
+#: the EXP byte's top, the Chum unit's 5 % "not illuminated" rule, no shape test.
+FALLBACK_MAX_EXPOSURE_CODE = 255
+FALLBACK_ILLUMINATION_THRESHOLD = 0.05
+FALLBACK_SUN_BAND_MAX_WIDTH_PX: int | None = None
+
 
 @dataclass(frozen=True)
 class CountsFrame:
@@ -68,6 +75,26 @@ class ElectronicsModel:
                    electrons_per_joule=band.electrons_per_joule())
 
     # ------------------------------------------------------------------ constants
+    # The design-derived settings as this model applies them: the scene's value, or the
+    # neutral fallback when it leaves the field None (a run fills them in first).
+    @property
+    def max_exposure_code(self) -> int:
+        """Auto-exposure ceiling (EXP byte)."""
+        v = self.params.max_exposure_code
+        return FALLBACK_MAX_EXPOSURE_CODE if v is None else v
+
+    @property
+    def illumination_threshold(self) -> float:
+        """Least peak above the offset of a lit frame, as a fraction of the range above it."""
+        v = self.params.illumination_threshold
+        return FALLBACK_ILLUMINATION_THRESHOLD if v is None else v
+
+    @property
+    def sun_band_max_width_px(self) -> int | None:
+        """Most pixels above half the peak of a lit frame; None: no shape test."""
+        v = self.params.sun_band_max_width_px
+        return FALLBACK_SUN_BAND_MAX_WIDTH_PX if v is None else v
+
     @property
     def full_scale_dn(self) -> int:
         """Largest ADC code, 2^bits − 1."""
@@ -129,11 +156,11 @@ class ElectronicsModel:
         axes = tuple(range(dn.ndim - len(self._grid(dn)), dn.ndim))
         above = dn - p.offset_dn
         peak = np.max(above, axis=axes)
-        lit = peak >= p.illumination_threshold * (self.full_scale_dn - p.offset_dn)
-        if p.sun_band_max_width_px is not None:
+        lit = peak >= self.illumination_threshold * (self.full_scale_dn - p.offset_dn)
+        if self.sun_band_max_width_px is not None:
             half = np.expand_dims(0.5 * peak, axes)
             width = np.count_nonzero(above > half, axis=axes)
-            lit = lit & (width <= p.sun_band_max_width_px)
+            lit = lit & (width <= self.sun_band_max_width_px)
         return np.asarray(lit)
 
     # ------------------------------------------------------------------ noise-free model
@@ -175,8 +202,8 @@ class ElectronicsModel:
         axes = tuple(range(power.ndim - len(grid), power.ndim))
         t_max_ms = np.min(t_pix, axis=axes) * 1e3
         code = np.floor((t_max_ms - CHUM_BASE_MS) / CHUM_STEP_MS)
-        return np.clip(np.nan_to_num(code, posinf=p.max_exposure_code), 0,
-                       p.max_exposure_code).astype(int)
+        ceiling = self.max_exposure_code
+        return np.clip(np.nan_to_num(code, posinf=ceiling), 0, ceiling).astype(int)
 
     def resolve_exposure(self, power_w: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
         """Per-frame (exposure (s), EXP code or None) from the scene's exposure settings."""

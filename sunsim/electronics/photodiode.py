@@ -70,7 +70,7 @@ class Photodiode:
         t = p.exposure_ms * 1e-3 if p.exposure_ms is not None else DEFAULT_INTEGRATION_S
         epj = model.electrons_per_joule
         return cls(epj, t, p.dark_current_e_per_s, p.read_noise_e, full_scale_w * t * epj,
-                   p.adc_bits, p.illumination_threshold)
+                   p.adc_bits, model.illumination_threshold)
 
     # ------------------------------------------------------------------ derived constants
     @property

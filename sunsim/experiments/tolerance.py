@@ -29,8 +29,10 @@ from sunsim.description.loading import loads
 from sunsim.description.model import SensorDescription
 from sunsim.errors import SunsimInputError
 from sunsim.experiments import study_store as store
+from sunsim.experiments.accuracy import default_field
 from sunsim.experiments.as_built import AsBuiltRenderer, draw_unit, unit_seed
 from sunsim.experiments.study import PlannedPoint, StudyOptions, run_planned
+from sunsim.sensors.settings import resolve_settings
 
 SCORES = ("three_sigma_deg", "three_sigma_converged_deg", "three_sigma_stat_deg", "rms_deg",
           "max_deg", "usable_fov_deg", "valid_fraction", "mc_rms_deg")
@@ -57,10 +59,14 @@ def evaluate_unit(scene_toml: str, point: dict[str, Any], options: dict[str, Any
         import drjit as dr
 
         dr.set_thread_count(threads)
-    keys = ("rays", "grid", "step_deg", "repeats", "fov_deg", "random_cases", "threshold_deg")
+    keys = ("rays", "grid", "step_deg", "repeats", "fov_deg", "random_cases", "threshold_deg",
+            "requirement_fov_deg", "requirement_three_sigma_deg")
+    # Every unit is scored over the one field of the run; a unit whose build moved its
+    # geometric field inside it counts the unreachable directions as invalid.
     cfg = AccuracyConfig(**{k: options[k] for k in keys if options.get(k) is not None},
                          algorithms=tuple(options["algorithms"]) if options.get("algorithms")
-                         else None, seed=unit_seed(int(options.get("seed", 0)), index) % 2**31)
+                         else None, seed=unit_seed(int(options.get("seed", 0)), index) % 2**31,
+                         allow_beyond_geometry=True)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", MonteCarloBudgetWarning)  # recorded in the attrs
         if unit.desc.kind == "dss":
@@ -78,11 +84,29 @@ def evaluate_unit(scene_toml: str, point: dict[str, Any], options: dict[str, Any
             raise SunsimInputError(f"no tolerance run for kind '{unit.desc.kind}'",
                                    field="kind")
     data = {k: acc[k] for k in SCORES if k in acc}
+    if "reason" in acc:
+        data["most_common_reason"] = most_common_reason(acc["reason"])
     data.update({f"tol_{k}": ((), v) for k, v in unit.draws.items()})
     out = xr.Dataset(data)
     out.attrs.update({k: acc.attrs[k] for k in acc.attrs if k.startswith("mc_budget_")})
     out.attrs["rays"] = int(acc.attrs.get("rays", cfg.rays))
     return out
+
+
+def most_common_reason(reason: xr.DataArray) -> xr.DataArray:
+    """Per algorithm (and solver): the most common invalid reason code over the unit's test
+    frames (repeat, case), int8; 0 (valid) when every frame returned an angle."""
+    from sunsim.sensors.reasons import CF_FLAG_ATTRS, Reason, most_common
+
+    def one(codes: np.ndarray) -> np.int8:
+        found = most_common(codes)
+        return np.int8(Reason.VALID if found is None else found[0])
+
+    out = xr.apply_ufunc(lambda c: np.apply_along_axis(one, -1, c.reshape(*c.shape[:-2], -1)),
+                         reason, input_core_dims=[["repeat", "case"]])
+    return out.astype(np.int8).assign_attrs(
+        {**CF_FLAG_ATTRS, "long_name": "the most common reason a test frame of the unit "
+                                       "returned no angle (0: all valid)"})
 
 
 def _attrs(desc: SensorDescription, options: StudyOptions, n: int) -> dict[str, Any]:
@@ -98,6 +122,16 @@ def _attrs(desc: SensorDescription, options: StudyOptions, n: int) -> dict[str, 
             "seed_definition": "unit i draws from SeedSequence([seed, i, 0x7E])"}
 
 
+def check_field(desc: SensorDescription, field_deg: float | None) -> None:
+    """A requested field past the nominal design's geometric field is refused up front."""
+    from sunsim.sensors.registry import sensor_kind
+    from sunsim.sensors.scoring import AccuracyConfig, resolve_field
+
+    if field_deg is not None:
+        geometric = sensor_kind(desc.kind).geometric_field_deg(desc)
+        resolve_field(AccuracyConfig(requirement_fov_deg=field_deg), geometric, geometric)
+
+
 def run_tolerance(desc: SensorDescription, n_units: int, output: str | Path,
                   options: StudyOptions | None = None, *, scheduler: str | None = None,
                   workers: int | None = None, threads: int | None = None,
@@ -109,6 +143,14 @@ def run_tolerance(desc: SensorDescription, n_units: int, output: str | Path,
     if n_units < 1:
         raise SunsimInputError("need at least one unit", field="-n")
     options = options or StudyOptions()
+    # Firmware settings are fixed per design, not per unit: derived once on the nominal design
+    # (its physics, "auto" optics, though the units render geometric) and carried by every
+    # as-built unit drawn from it.
+    desc, derived = resolve_settings(desc, "auto")
+    field = options.requirement_fov_deg or options.fov_deg or default_field(derived)
+    if field is not None:
+        check_field(desc, options.requirement_fov_deg or options.fov_deg)
+        options = options.model_copy(update={"requirement_fov_deg": field})
     settings = options.model_dump(mode="json")
     planned = []
     for i in range(n_units):
@@ -116,7 +158,8 @@ def run_tolerance(desc: SensorDescription, n_units: int, output: str | Path,
         record = store.provenance(unit.desc, {**settings, "unit": i}, unit_seed(options.seed, i))
         record["as_built"] = unit.draws
         planned.append(PlannedPoint({"unit": i}, store.key_of(record), record))
-    attrs = _attrs(desc, options, n_units)
+    attrs = {**_attrs(desc, options, n_units), **derived.attrs(),
+             **({"score_field_deg": field} if field is not None else {})}
     assembler = store.Assembler({"unit": list(range(n_units))})
     return run_planned(
         desc, planned, options, Path(output), assembler, attrs,

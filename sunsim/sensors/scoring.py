@@ -88,6 +88,10 @@ class AccuracyConfig(Settings):
          - slit sensors: ``projected`` (the design prediction), ``coupled`` (the documents'
            solve) or ``both``
          - ``projected``
+       * - ``default_field_deg``
+         - the tested field when neither ``fov_deg`` nor a requirement is given (deg); set by
+           the run from the kind's derived band field; None: the kind's geometric field
+         - None
     """
 
     rays: Annotated[int, Field(ge=1, description="sun rays per direction")] = 20_000
@@ -105,6 +109,7 @@ class AccuracyConfig(Settings):
     requirement_three_sigma_deg: Annotated[float, Field(gt=0.0)] | None = None
     allow_beyond_geometry: bool = False
     solver: Literal["projected", "coupled", "both"] = "projected"
+    default_field_deg: Annotated[float, Field(gt=0.0, lt=89.0)] | None = None
 
 
 def default_fov_deg(desc: SensorDescription) -> float:
@@ -237,7 +242,7 @@ class ScoreField:
                "geometric_field_deg": self.geometric_deg,
                "beyond_geometry": int(self.beyond),
                "field_definition": "square field: every test direction with max(|alpha|, "
-                                   "|beta|) <= r (docs/accuracy.md §4)"}
+                                   "|beta|) <= r (docs/accuracy.md §5)"}
         if self.requirement_deg is not None:
             out["requirement_fov_deg"] = self.requirement_deg
         return out

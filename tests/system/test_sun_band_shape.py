@@ -18,6 +18,7 @@ from sunsim.description import presets
 from sunsim.electronics.line_array import ElectronicsModel
 from sunsim.experiments.mission_frames import scene_at
 from sunsim.frame import sun_vector_deg
+from sunsim.sensors.settings import resolve_settings
 from sunsim.transport.render import Renderer
 
 pytestmark = pytest.mark.slow
@@ -27,7 +28,7 @@ IN_FIELD = [(0, 0), (30, 0), (44, 0), (45, 0), (0, 44), (44, 44), (45, 45), (-45
 
 @pytest.mark.parametrize("name", ["suparco-dss", "chum-dss"])
 def test_in_field_suns_stay_lit(name):
-    desc = presets.load(name)
+    desc, _ = resolve_settings(presets.load(name))  # the derived width limit and ceiling
     alpha, beta = np.array(IN_FIELD, float).T
     frame = Renderer(desc, optics="wave").render(
         [tuple(s) for s in sun_vector_deg(alpha, beta)], rays=20_000, seed=1)
@@ -38,7 +39,7 @@ def test_in_field_suns_stay_lit(name):
 
 @pytest.mark.parametrize("name", ["suparco-dss", "chum-dss"])
 def test_earth_filling_the_field_is_not_a_sun(name):
-    desc = scene_at(presets.load(name), 500.0, 1.0, 1.0)
+    desc = scene_at(resolve_settings(presets.load(name))[0], 500.0, 1.0, 1.0)
     suns = [(0.5, 0.0, -0.866), (0.0, 0.0, -1.0)]
     frame = Renderer(desc, optics="wave").render(suns, nadirs=[(0.0, 0.0, 1.0)] * 2, rays=1000,
                                                  albedo_rays=2_000_000, seed=2)

@@ -19,6 +19,7 @@ from sunsim.description import presets
 from sunsim.electronics.line_array import ElectronicsModel
 from sunsim.frame import projected_angles, sun_vector_deg
 from sunsim.sensors.dss.algorithms import max_pixel
+from sunsim.sensors.settings import resolve_settings
 from sunsim.transport.render import Renderer
 
 pytestmark = pytest.mark.slow
@@ -37,7 +38,7 @@ OUT_OF_FIELD = [(50, 0), (55, 0), (55, 90), (60, 45), (66, 180), (75, 270)]
 
 @pytest.fixture(scope="module", params=["suparco-dss", "chum-dss"])
 def rendered(request):
-    desc = presets.load(request.param)
+    desc, _ = resolve_settings(presets.load(request.param))  # the derived ceiling and threshold
     suns = [sun_vector_deg(45.0, 45.0)] + [_off_boresight(*c) for c in OUT_OF_FIELD]
     frame = Renderer(desc).render(suns, rays=RAYS, seed=3)
     return desc, np.array(suns), frame
@@ -62,10 +63,9 @@ def test_the_ceiling_leaves_the_corner_band_margin_over_the_threshold(rendered):
     desc, _, frame = rendered
     for i, det in enumerate(frame.detectors):
         model = ElectronicsModel.from_scene(desc, i)
-        p = model.params
         t_ceiling = model.resolve_exposure(np.zeros((1, 1, 4)))[0][0]  # darkness: the ceiling
         peak_e = det.total_w()[0].max() * t_ceiling * model.electrons_per_joule
-        threshold_e = p.illumination_threshold * _span_e(model)
+        threshold_e = model.illumination_threshold * _span_e(model)
         assert peak_e >= 6.0 * threshold_e, det.label
         assert WORST_TOLERANCE_FACTOR * peak_e >= 3.0 * threshold_e, det.label
 
@@ -87,7 +87,7 @@ def test_a_sun_out_of_the_field_stays_below_the_threshold_with_margin(rendered):
         t, _ = model.resolve_exposure(power)
         signal_e = (upper.reshape(len(t), -1).max(axis=-1) * model.electrons_per_joule
                     + p.dark_current_e_per_s) * t
-        limit_e = p.illumination_threshold * _span_e(model) / margin[out]
+        limit_e = model.illumination_threshold * _span_e(model) / margin[out]
         assert np.all(signal_e <= limit_e), (det.label, signal_e / limit_e)
         counts = model.render(power, seed=5)
         assert not counts.illuminated.any(), det.label

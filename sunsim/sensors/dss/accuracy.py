@@ -257,7 +257,8 @@ def run_dss_accuracy(desc: SensorDescription, cfg: AccuracyConfig, *,
     for name in names:
         load_plugin(name)  # unknown names fail before any rendering
     lab_a, lab_b = dss_labels(desc)
-    field = resolve_field(cfg, geometric_field_deg(desc), geometric_field_deg(desc))
+    geometric = geometric_field_deg(desc)
+    field = resolve_field(cfg, geometric, min(cfg.default_field_deg or geometric, geometric))
     fov = field.tested_deg
     cal_deg = sweep_angles_deg(fov, cfg.step_deg)
     zeros = np.zeros_like(cal_deg)
