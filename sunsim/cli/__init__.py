@@ -34,6 +34,7 @@ def _register() -> None:
     # Command modules import heavy libraries lazily inside their commands, so --help stays fast.
     from sunsim.cli import (
         accuracy,
+        budget,
         device,
         frames,
         mission,
@@ -48,7 +49,8 @@ def _register() -> None:
     plain_metavars()  # --help shows TEXT, INTEGER, ... rather than <str>, <int>, <bool>
     if getattr(app, "_sunsim_registered", False):
         return
-    for module in (scene, render, accuracy, study, tolerance, validate, device, mission, frames):
+    for module in (scene, render, accuracy, study, tolerance, validate, device, mission, frames,
+                   budget):
         module.register(app)
     reflow_help(app)
     app._sunsim_registered = True  # type: ignore[attr-defined]

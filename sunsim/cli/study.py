@@ -143,7 +143,8 @@ def study_command(
     from sunsim.plots.summary import variable_tables
 
     summary = write_summary(ds, output.with_suffix(".md"), plots, files=[output],
-                            title=f"{desc.name}: trade study", tables=[ranking_table(ds), *variable_tables(ds)])
+                            title=f"{desc.name}: trade study",
+                            tables=[ranking_table(ds), *variable_tables(ds)])
     console.print(f"wrote {output} ({ds.attrs.get('points_done')} points), "
                   f"{len(plots)} plots in {output.with_suffix('.plots')} and {summary}")
 

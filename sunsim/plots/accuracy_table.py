@@ -120,7 +120,8 @@ def _common_legend(ds: xr.Dataset, what: str) -> list[str]:
         f"err: angle between the true and the estimated sun vector, over the {n} test "
         f"directions × {r} {what} (the dark frame excluded); RMS, 3σ, max and valid are taken "
         f"over the square field max(|α|, |β|) ≤ {field:.1f}° (RMS = 3σ / 3 is rms_deg in "
-        "accuracy.nc); the 3σ against the field radius is three_sigma_field_deg in accuracy.nc and three_sigma_vs_field.png; "
+        "accuracy.nc); the 3σ against the field radius is three_sigma_field_deg in accuracy.nc "
+        "and three_sigma_vs_field.png; "
         "3σ = 3 × RMS (the 99.73 percentile is "
         "p9973_deg, the mean mean_deg in accuracy.nc); 3σ ∞ rays: 3·√(RMS² − MC RMS²), the "
         "3σ with the renderer's Monte Carlo error removed, ± its 1σ statistical error.",

@@ -12,13 +12,15 @@ import pytest
 @pytest.mark.parametrize("extra", [[], ["--dry-run"]])
 def test_fov_beyond_the_geometry_is_refused_naming_both_angles(extra, run_cli, tmp_path):
     out = tmp_path / "out"
-    code, stdout, stderr = run_cli(["accuracy", "suparco-dss", "--set", "mask.height=5",
+    code, _stdout, stderr = run_cli(["accuracy", "suparco-dss", "--set", "mask.height=5",
                                     "--fov", "50", "-o", str(out), *extra])
     assert code == 2
     lines = stderr.strip().splitlines()
-    assert len(lines) == 1 and "Traceback" not in stderr
+    assert len(lines) == 1
+    assert "Traceback" not in stderr
     # the geometric field of h = 5 mm: below the centre projection atan(3.9936/5) = 38.6°
-    assert "--fov" in lines[0] and "±50°" in lines[0]
+    assert "--fov" in lines[0]
+    assert "±50°" in lines[0]
     centre = math.degrees(math.atan(1024 * 0.0078 / 2 / 5.0))
     quoted = float(lines[0].split("geometric field ±")[1].split("°")[0])
     assert centre - 1.0 < quoted < centre
@@ -28,7 +30,8 @@ def test_fov_beyond_the_geometry_is_refused_naming_both_angles(extra, run_cli, t
 def test_a_requirement_beyond_the_geometry_names_its_flag(run_cli):
     code, _, stderr = run_cli(["accuracy", "suparco-dss", "--requirement-fov", "60",
                                "--dry-run"])
-    assert code == 2 and "--requirement-fov" in stderr
+    assert code == 2
+    assert "--requirement-fov" in stderr
 
 
 def test_dry_run_states_the_fields(run_cli):
@@ -36,16 +39,20 @@ def test_dry_run_states_the_fields(run_cli):
                                "50", "--allow-beyond-geometry", "--dry-run"])
     assert code == 0
     text = " ".join(stdout.split())  # the console wraps long lines
-    assert "beyond the geometry" in text and "count as invalid" in text
+    assert "beyond the geometry" in text
+    assert "count as invalid" in text
     code, stdout, _ = run_cli(["accuracy", "suparco-dss", "--requirement-fov", "40",
                                "--dry-run"])
-    assert code == 0 and "required field ±40°" in stdout
+    assert code == 0
+    assert "required field ±40°" in stdout
 
 
 def test_a_bad_set_names_the_path(run_cli):
     code, _, stderr = run_cli(["accuracy", "suparco-dss", "--set", "mask.heigt=5",
                                "--dry-run"])
-    assert code == 2 and "--set mask.heigt" in stderr and "height" in stderr
+    assert code == 2
+    assert "--set mask.heigt" in stderr
+    assert "height" in stderr
 
 
 def test_study_dry_run_lists_the_points_that_do_not_cover(run_cli, tmp_path):
@@ -59,4 +66,5 @@ def test_study_dry_run_lists_the_points_that_do_not_cover(run_cli, tmp_path):
     assert "4 point(s) do not cover it" in text
     for h in (5, 6, 7, 8):
         assert f"mask.height={h}" in text
-    assert "mask.height=4;" not in text and not (tmp_path / "s.nc").exists()
+    assert "mask.height=4;" not in text
+    assert not (tmp_path / "s.nc").exists()

@@ -36,7 +36,7 @@ def ring_errors() -> np.ndarray:
 
 
 def test_ring_counts_of_the_square_field():
-    assert [int(np.sum(RADIUS == r)) for r in (0, 10, 20)] == [1, 8, 16]
+    assert [int(np.sum(r == RADIUS)) for r in (0, 10, 20)] == [1, 8, 16]
 
 
 def test_three_sigma_against_field_on_hand_made_errors():
@@ -61,7 +61,7 @@ def test_the_outer_ring_dominates_the_full_field_score():
 def test_invalid_frames_count_against_the_valid_share_of_their_field():
     err = np.tile(ring_errors(), (2, 1))  # two repeats
     err[1, RADIUS == 20.0] = np.nan        # the outer ring invalid in one repeat
-    three, valid = three_sigma_curve(err, RADIUS, np.array([10.0, 20.0]))
+    _three, valid = three_sigma_curve(err, RADIUS, np.array([10.0, 20.0]))
     assert valid == pytest.approx([1.0, (2 * 25 - 16) / (2 * 25)])
     s = score(err, RADIUS, 0.5, field_deg=10.0)
     assert s["valid_fraction"] == 1.0
@@ -94,7 +94,8 @@ def test_a_field_beyond_the_geometry_is_refused_naming_both_angles():
         resolve_field(AccuracyConfig(requirement_fov_deg=40.0), 38.6, 38.6)
     assert exc.value.field == "--requirement-fov"
     field = resolve_field(AccuracyConfig(fov_deg=50.0, allow_beyond_geometry=True), 38.6, 30.0)
-    assert field.beyond and field.tested_deg == 50.0
+    assert field.beyond
+    assert field.tested_deg == 50.0
 
 
 def test_required_field_sets_the_tested_and_score_fields():
@@ -108,8 +109,10 @@ def test_required_field_sets_the_tested_and_score_fields():
 
 def test_calibration_sweep_reaches_the_field_edge():
     sweep = sweep_angles_deg(40.0, 3.0)
-    assert sweep[0] == -40.0 and sweep[-1] == 40.0
-    assert np.all(np.diff(sweep) > 0) and np.all(np.diff(sweep) <= 3.0 + 1e-12)
+    assert sweep[0] == -40.0
+    assert sweep[-1] == 40.0
+    assert np.all(np.diff(sweep) > 0)
+    assert np.all(np.diff(sweep) <= 3.0 + 1e-12)
     assert sweep_angles_deg(40.0, 4.0)[-1] == 40.0  # an exact multiple adds nothing
     assert sweep_angles_deg(40.0, 4.0).size == 21
 
