@@ -94,6 +94,10 @@ def budget_command(
     output: Annotated[Path | None, typer.Option(
         "-o", "--output", metavar="DIR", help="Output folder (default renders/budget/<scene>/).")]
     = None,
+    set_: Annotated[list[str] | None, typer.Option(
+        "--set", metavar="PATH=VALUE",
+        help="Change a scene field first (repeatable), e.g. --set mask.height=3 "
+             "--set 'mask.openings[*].width=0.04'.")] = None,
     dry_run: Annotated[bool, typer.Option(
         "--dry-run", metavar=" ", help="Print what would run; run and write nothing.")] = False,
     as_json: Annotated[bool, typer.Option(
@@ -104,6 +108,7 @@ def budget_command(
     from pydantic import ValidationError
 
     from sunsim.atomic import check_writable, safe_name
+    from sunsim.cli.accuracy import apply_sets, changed_suffix
     from sunsim.cli.console import wide_console
     from sunsim.description.loading import load
     from sunsim.experiments.budget import BudgetSettings, check_budget
@@ -117,7 +122,7 @@ def budget_command(
         raise SunsimInputError(f"must be > 0, got {altitude_km:g}", field="--altitude-km")
     if albedo is not None and not 0.0 <= albedo <= 1.0:
         raise SunsimInputError(f"must be within [0, 1], got {albedo:g}", field="--albedo")
-    desc = load(scene)
+    desc = apply_sets(load(scene), set_)
     try:
         check_budget(desc, settings)
     except SunsimInputError as exc:
@@ -127,7 +132,7 @@ def budget_command(
         name = str(err["loc"][0]) if err.get("loc") else "settings"
         raise SunsimInputError(err["msg"], field=FLAGS.get(name, name)) from None
     console = wide_console()
-    folder = output or Path("renders/budget") / safe_name(desc.name)
+    folder = output or Path("renders/budget") / (safe_name(desc.name) + changed_suffix(set_))
     if dry_run:
         print_plan(console, desc, settings, folder)
         return
