@@ -6,22 +6,55 @@ from __future__ import annotations
 import contextlib
 import os
 import re
+import stat
 import tempfile
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
 from sunsim.errors import SunsimInputError
 
+#: What a path that is not a regular file is, by its ``stat`` type test.
+_KINDS = ((stat.S_ISDIR, "a folder"), (stat.S_ISCHR, "a device"), (stat.S_ISBLK, "a device"),
+          (stat.S_ISFIFO, "a FIFO"), (stat.S_ISSOCK, "a socket"))
+
+
+def special_kind(path: str | Path) -> str | None:
+    """What ``path`` is if it exists and is not a regular file (following symlinks): "a
+    folder", "a device", "a FIFO", "a socket", ...; None for a regular file or no file (a
+    dangling symlink counts as no file: ``os.replace`` replaces the link itself)."""
+    try:
+        mode = os.stat(path).st_mode
+    except FileNotFoundError:
+        return None
+    except OSError as exc:  # a loop of links, a name too long, no permission
+        return f"unreadable ({exc.strerror})"
+    if stat.S_ISREG(mode):
+        return None
+    return next((kind for test, kind in _KINDS if test(mode)), "not a regular file")
+
+
+def _refuse_special(path: Path, field: str = "--output") -> None:
+    kind = special_kind(path)
+    if kind is not None:
+        raise SunsimInputError(f"'{path}' is {kind}, not a regular file; give a file path",
+                               field=field)
+
 
 def atomic_write(path: str | Path, write: Callable[[str], None]) -> Path:
-    """Call ``write(tmp)`` on a temporary file beside ``path``, then ``os.replace`` it."""
+    """Call ``write(tmp)`` on a temporary file beside ``path``, then ``os.replace`` it.
+
+    ``path`` must be a regular file or absent: a device node, FIFO, socket or folder (or a
+    symlink to one) is never replaced (checked before writing and again just before the
+    replace)."""
     path = Path(path)
+    _refuse_special(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
     os.close(fd)
     try:
         write(tmp)
         os.chmod(tmp, 0o644)
+        _refuse_special(path)
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
@@ -70,10 +103,15 @@ def check_writable(path: str | Path, field: str, *, folder: bool = False) -> Pat
     creatable there. Nothing is left behind.
     """
     p = Path(path)
+    kind = special_kind(p)
     if p.is_dir() and not folder:
         raise SunsimInputError(f"'{p}' is a folder; give a file path", field=field)
+    if not folder and kind is not None:
+        raise SunsimInputError(f"'{p}' is {kind}, not a regular file; give a file path",
+                               field=field)
     if (p.exists() or p.is_symlink()) and folder and not p.is_dir():
-        raise SunsimInputError(f"'{p}' is a file, not a folder", field=field)
+        what = "a file" if kind is None else kind
+        raise SunsimInputError(f"'{p}' is {what}, not a folder", field=field)
     base = p if folder and p.is_dir() else p.parent
     while not base.exists() and not base.is_symlink() and base != base.parent:
         base = base.parent

@@ -44,7 +44,9 @@ def run_command(
     """Propagate, render and estimate every step; resumable; writes netCDF, plots, summary."""
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
+    from sunsim.atomic import safe_name
     from sunsim.cli.console import wide_console
+    from sunsim.cli.safety import check_outputs, check_scheduler
     from sunsim.description.mission import limit_steps, load_mission, parse_mission
     from sunsim.experiments.mission import plan_mission, run_mission
     from sunsim.plots.mission import sensor_rows, write_mission_plots, write_summary
@@ -55,7 +57,12 @@ def run_command(
                "keep_frames": keep_frames, "optics": optics}
     data["render"].update({k: v for k, v in changes.items() if v is not None})
     m = limit_steps(parse_mission(data), steps, step_s)
-    output = output or Path("renders") / f"{m.name}.nc"
+    output = output or Path("renders") / f"{safe_name(m.name, 'mission')}.nc"
+    check_sensors(m, base)  # --dry-run included: what the real run would refuse later
+    check_scheduler(scheduler, connect=False)
+    if not dry_run:  # before the geometry, the calibrations and any block
+        check_outputs(output, files=(".md",), folders=(".parts", ".plots"))
+        check_scheduler(scheduler)
     console = wide_console()
     plan = plan_mission(m, base)
     if dry_run:
@@ -75,6 +82,37 @@ def run_command(
                                 for k, v in row.items()))
     console.print(f"wrote {output}, {summary} and {len(plots)} plots in "
                   f"{output.with_suffix('.plots')}")
+
+
+def check_sensors(m, base: Path | None) -> None:
+    """Each sensor's algorithm and calibration file (output 'dn' uses them), before any work:
+    one line naming the sensor's field, as the real run would give only after computing."""
+    from sunsim.description.mission import resolve
+    from sunsim.errors import SunsimInputError
+    from sunsim.sensors.dss.calibration import load_calibration
+    from sunsim.sensors.plugins import load_plugin
+
+    if m.render.output != "dn":
+        return
+    for s in m.sensors:
+        where = f"sensors.{s.name}"
+        try:
+            load_plugin(s.algorithm)
+        except SunsimInputError as exc:
+            raise SunsimInputError(exc.reason, field=f"{where}.algorithm") from None
+        if s.calibration in ("bench", "nominal"):
+            continue
+        path = Path(resolve(s.calibration, base))
+        if not path.is_file():
+            raise SunsimInputError(f"no such calibration file: {path} (or 'bench', 'nominal')",
+                                   field=f"{where}.calibration")
+        try:
+            arrays = load_calibration(path)
+        except SunsimInputError as exc:
+            raise SunsimInputError(str(exc), field=f"{where}.calibration") from None
+        if "alpha" not in arrays or "beta" not in arrays:
+            raise SunsimInputError("a mission calibration file needs arrays.alpha and "
+                                   "arrays.beta", field=f"{where}.calibration")
 
 
 def dry_run_lines(plan, output: Path) -> list[str]:

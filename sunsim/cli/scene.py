@@ -66,10 +66,9 @@ def export(
 
     desc = load(scene)
     check_writable(out_dir, "OUT_DIR", folder=True)
-    if (out_dir / "parts").exists() and not (out_dir / "parts").is_dir():
-        from sunsim.errors import SunsimInputError
-
-        raise SunsimInputError(f"'{out_dir / 'parts'}' is a file, not a folder", field="OUT_DIR")
+    check_writable(out_dir / "parts", "OUT_DIR", folder=True)
+    for name in ("scene.xml", "geometry.png"):  # regular files or absent, never a device
+        check_writable(out_dir / name, "OUT_DIR")
     written = export_scene(desc, out_dir)
     from sunsim.plots.geometry import plot_geometry
 

@@ -67,8 +67,8 @@ def study_command(
     """
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
-    from sunsim.atomic import check_writable
     from sunsim.cli.console import wide_console
+    from sunsim.cli.safety import check_outputs, check_scheduler
     from sunsim.description.loading import load
     from sunsim.experiments.study import (
         StudyOptions,
@@ -112,14 +112,15 @@ def study_command(
         where = flag if name in from_flags and flag else f"options.{exc.field}"
         raise SunsimInputError(exc.reason, field=where) from None
     spec = StudySpec(grid_spec, options)
+    spec.check_size()  # from the value counts, before any point is built
+    check_scheduler(scheduler, connect=False)
     desc = load(scene)
     console = wide_console()
     if dry_run:
         print_plan(console, desc, spec, output, workers)
         return
-    check_writable(output, "--output")
-    check_writable(output.with_suffix(".points"), "--output", folder=True)
-    check_writable(output.with_suffix(".plots"), "--output", folder=True)
+    check_outputs(output, files=(".md",), folders=(".points", ".plots"))
+    check_scheduler(scheduler)  # reachable, before a lock or an empty result is written
     # The bar starts with the first point, so that a bad input prints its one line alone.
     bar = Progress(TextColumn("design points"), BarColumn(), "{task.completed}/{task.total}",
                    TimeRemainingColumn(), TextColumn("{task.description}"), console=console)
@@ -139,12 +140,12 @@ def study_command(
     finally:
         bar.stop()
     plots = write_study_plots(ds, output.with_suffix(".plots"))
-    from sunsim.plots.study_ranking import ranking_table
+    from sunsim.plots.study_ranking import ranking_tables
     from sunsim.plots.summary import variable_tables
 
     summary = write_summary(ds, output.with_suffix(".md"), plots, files=[output],
                             title=f"{desc.name}: trade study",
-                            tables=[ranking_table(ds), *variable_tables(ds)])
+                            tables=[*ranking_tables(ds), *variable_tables(ds)])
     console.print(f"wrote {output} ({ds.attrs.get('points_done')} points), "
                   f"{len(plots)} plots in {output.with_suffix('.plots')} and {summary}")
 

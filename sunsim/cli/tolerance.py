@@ -53,8 +53,9 @@ def tolerance_command(
     import numpy as np
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
-    from sunsim.atomic import check_writable
+    from sunsim.atomic import safe_name
     from sunsim.cli.console import wide_console
+    from sunsim.cli.safety import check_outputs, check_scheduler
     from sunsim.description.loading import load
     from sunsim.experiments.study import StudyOptions
     from sunsim.experiments.tolerance import (
@@ -70,16 +71,18 @@ def tolerance_command(
     desc = load(scene)
     if desc.tolerances is None:
         raise SunsimInputError("the scene has no [tolerances] table", field="SCENE")
-    output = output or Path("renders/tolerance") / f"{desc.name}.nc"
+    output = output or Path("renders/tolerance") / f"{safe_name(desc.name)}.nc"
     options = StudyOptions(rays=rays, grid=grid, step_deg=step, repeats=repeats, seed=seed,
                            albedo_rays=0, requirement_fov_deg=requirement_fov)
     check_field(desc, requirement_fov)  # before any work, --dry-run included
+    check_judged(desc.kind, algorithm)
+    check_scheduler(scheduler, connect=False)
     console = wide_console()
     if dry_run:
         print_plan(console, desc, n, options, output, workers)
         return
-    check_writable(output, "--output")
-    check_writable(output.with_suffix(".points"), "--output", folder=True)
+    check_outputs(output, files=(".md",), folders=(".points", ".plots"))
+    check_scheduler(scheduler)  # reachable, before a lock or an empty result is written
     output.parent.mkdir(parents=True, exist_ok=True)
     bar = Progress(TextColumn("as-built units"), BarColumn(), "{task.completed}/{task.total}",
                    TimeRemainingColumn(), console=console)
@@ -109,6 +112,29 @@ def tolerance_command(
                             title=f"{desc.name}: tolerance Monte Carlo ({done.size} units)")
     console.print(f"wrote {output}, {len(plots)} plots in {output.with_suffix('.plots')} and "
                   f"{summary}")
+
+
+def check_judged(kind: str, algorithm: str | None) -> None:
+    """``--algorithm`` must name one the run scores (a DSS: the built-in band algorithms; a
+    QPD: its methods), before the run rather than after it."""
+    if algorithm is None:
+        return
+    if kind == "dss":
+        from sunsim.sensors.dss.algorithms import ALGORITHMS
+
+        names = tuple(ALGORITHMS)
+    elif kind == "qpd":
+        from sunsim.sensors.qpd.accuracy import METHODS
+
+        names = METHODS
+    else:
+        from sunsim.cli.accuracy import check_algorithms
+
+        check_algorithms(kind, (algorithm,))
+        return
+    if algorithm not in names:
+        raise SunsimInputError(f"no algorithm '{algorithm}' in a tolerance run; one of: "
+                               f"{', '.join(names)}", field="--algorithm")
 
 
 def print_plan(console: object, desc: object, n: int, options: object, output: Path,

@@ -24,6 +24,8 @@ from sunsim.frame import sun_vector_deg
 
 #: Projected angles beyond this (deg) put the Sun on the sensor's horizon: refused.
 MAX_ANGLE_DEG = 89.0
+#: Frames one --grid may make (a 1001 × 1001 grid).
+MAX_GRID_FRAMES = 1001 ** 2
 
 
 @dataclass
@@ -97,8 +99,8 @@ def from_angles(desc: SensorDescription, alpha_deg: np.ndarray, beta_deg: np.nda
 
 def grid_axis_deg(desc: SensorDescription, step_deg: float) -> np.ndarray:
     """Symmetric axis ``−n·step … n·step`` (deg) over the design's field of view."""
-    if not step_deg > 0.0:
-        raise SunsimInputError(f"must be > 0 deg, got {step_deg:g}", field="--grid")
+    if not (step_deg > 0.0 and math.isfinite(step_deg)):
+        raise SunsimInputError(f"must be a finite step > 0 deg, got {step_deg:g}", field="--grid")
     if desc.kind == "aps":
         from sunsim.physics.sun import SunModel
         from sunsim.sensors.aps.layout import PinholeLayout
@@ -114,6 +116,10 @@ def grid_axis_deg(desc: SensorDescription, step_deg: float) -> np.ndarray:
 
         fov = default_fov_deg(desc)
     n = math.floor(min(fov, MAX_ANGLE_DEG) / step_deg + 1e-9)
+    if (2 * n + 1) ** 2 > MAX_GRID_FRAMES:  # from the step, before any array exists
+        raise SunsimInputError(f"a step of {step_deg:g} deg over ±{min(fov, MAX_ANGLE_DEG):g} "
+                               f"deg makes {(2 * n + 1) ** 2:,} frames; at most "
+                               f"{MAX_GRID_FRAMES:,} (a larger step)", field="--grid")
     return np.arange(-n, n + 1) * step_deg
 
 

@@ -5,6 +5,7 @@ validated by one model for the study file's ``[options]`` and the CLI flags)."""
 from __future__ import annotations
 
 import json
+import math
 import tomllib
 from dataclasses import dataclass, field
 from itertools import product
@@ -37,7 +38,7 @@ class StudyOptions(Settings):
     random_cases: Annotated[int, Field(ge=0, le=1_000_000)] = 0
     algorithms: tuple[str, ...] | None = None
     threshold_deg: Annotated[float, Field(gt=0.0)] = 0.5
-    # The required field and 3σ (docs/accuracy.md §4): every design is scored over the same
+    # The required field and 3σ (docs/accuracy.md §5): every design is scored over the same
     # field; one the geometry cannot reach is reported as "does not cover", not ranked.
     requirement_fov_deg: Annotated[float, Field(gt=0.0, lt=89.0)] | None = None
     requirement_three_sigma_deg: Annotated[float, Field(gt=0.0)] | None = None
@@ -73,7 +74,20 @@ class StudySpec:
             unique[name] = list(seen.values())
         object.__setattr__(self, "vary", unique)
 
+    def count(self) -> int:
+        """The number of design points: the product of the value counts (nothing built)."""
+        return math.prod(len(v) for v in self.vary.values())
+
+    def check_size(self) -> None:
+        """Refuse more than MAX_POINTS design points, from the value counts alone."""
+        n = self.count()
+        if n > MAX_POINTS:
+            counts = " × ".join(f"{len(v):,}" for v in self.vary.values())
+            raise SunsimInputError(f"{counts} = {n:,} design points; at most {MAX_POINTS:,}",
+                                   field="--vary")
+
     def points(self) -> list[dict[str, Any]]:
+        self.check_size()
         names = list(self.vary)
         return [dict(zip(names, combo, strict=True))
                 for combo in product(*(self.vary[n] for n in names))]

@@ -2,10 +2,10 @@
 
 Every design point is stored as ``<output>.points/<key>.nc``, where ``key`` hashes everything
 that determines the point's numbers (:func:`provenance`): the full scene description after the
-point's updates (with the bytes of any CAD file it reads), the run settings, the sunsim, Mitsuba
-and Dr.Jit versions, and the point's seed. A point is reused only when its key matches, so a
-study never returns numbers made under other settings; a point file whose recorded key does not
-match its name is ignored.
+point's updates (with the bytes of every file it reads: CAD meshes, spectral CSV tables), the
+run settings, the sunsim, Mitsuba and Dr.Jit versions, and the point's seed. A point is
+reused only when its key matches, so a study never returns numbers made under other settings;
+a point file whose recorded key does not match its name is ignored.
 
 One run at a time writes a study: the folder is locked (``flock``) for the run, which also makes
 it safe to delete the temporary files a killed run left behind.
@@ -31,6 +31,7 @@ import numpy as np
 import xarray as xr
 
 from sunsim.atomic import atomic_write
+from sunsim.description.files import scene_file_hashes
 from sunsim.description.model import SensorDescription
 from sunsim.errors import SunsimInputError
 from sunsim.experiments.study_metadata import coordinate_name
@@ -74,8 +75,15 @@ def provenance(desc: SensorDescription, settings: dict[str, Any], seed: int) -> 
             cad.append(_file_digest(part.path, info.st_size, info.st_mtime_ns))
         except OSError:
             cad.append("unreadable")
-    return {"scene": desc.model_dump(mode="json"), "cad_sha256": cad, "settings": settings,
-            "versions": versions(), "seed": int(seed)}
+    record = {"scene": desc.model_dump(mode="json"), "cad_sha256": cad, "settings": settings,
+              "versions": versions(), "seed": int(seed)}
+    # The bytes of every other file the scene reads (spectral tables given as CSV paths), so
+    # a table edited in place is not reused; absent when there is none (keys stay as before).
+    tables = {field: digest for field, digest in scene_file_hashes(desc).items()
+              if not field.startswith("cad[")}
+    if tables:
+        record["files_sha256"] = tables
+    return record
 
 
 def key_of(record: dict[str, Any]) -> str:

@@ -1,4 +1,4 @@
-"""The ranking of a trade study's design points over one field (docs/accuracy.md §4).
+"""The ranking of a trade study's design points over one field (docs/accuracy.md §5).
 
 Every point is scored over the study's one field (``score_field_deg``: the required field, or
 the narrowest geometric field among the points). A point whose geometric field is narrower is
@@ -86,11 +86,16 @@ def ranking_table(ds: xr.Dataset) -> Table:
         "(the required field, or the narrowest geometric field among the points); 3σ = 3 × RMS "
         "of the angle error over that field, for the point's best algorithm (projected solve).",
         "does not cover: the design's geometric field (where the whole band stays on the "
-        "array, docs/accuracy.md §4) is narrower than the field; it is tested over its own "
+        "array, docs/accuracy.md §5) is narrower than the field; it is tested over its own "
         "field (three_sigma_field_deg in the dataset) but not ranked.",
     ]
     return Table(f"{ds.attrs.get('scene', 'study')}: design points ranked over {where}",
                  header, rows, legend)
+
+
+def ranking_tables(ds: xr.Dataset) -> list[Table]:
+    """The ranking, for a study that scored accuracy (none for a closed-form design study)."""
+    return [ranking_table(ds)] if "three_sigma_deg" in ds else []
 
 
 def json_get(ds: xr.Dataset, key: str) -> float | None:

@@ -98,8 +98,10 @@ class AccuracyConfig(Settings):
     step_deg: Annotated[float, Field(gt=0.0, description="deg")] = 1.0
     fov_deg: Annotated[float, Field(gt=0.0, lt=89.0, description="deg")] | None = None
     repeats: Annotated[int, Field(ge=1)] = 3
-    grid: Annotated[int, Field(ge=2)] = 11
-    random_cases: Annotated[int, Field(ge=0)] = 0
+    # At most 1000 × 1000 test directions (and 10⁶ random ones): the frames of one run are
+    # held in memory, so a larger count is refused from the count, before any array exists.
+    grid: Annotated[int, Field(ge=2, le=1000)] = 11
+    random_cases: Annotated[int, Field(ge=0, le=1_000_000)] = 0
     algorithms: tuple[str, ...] | None = None
     seed: Annotated[int, Field(ge=0)] = 0
     threshold_deg: Annotated[float, Field(gt=0.0, description="deg")] = 0.5
