@@ -38,6 +38,7 @@ def _register() -> None:
         device,
         frames,
         mission,
+        optimize,
         render,
         scene,
         study,
@@ -50,7 +51,7 @@ def _register() -> None:
     if getattr(app, "_sunsim_registered", False):
         return
     for module in (scene, render, accuracy, study, tolerance, validate, device, mission, frames,
-                   budget):
+                   budget, optimize):
         module.register(app)
     reflow_help(app)
     app._sunsim_registered = True  # type: ignore[attr-defined]
