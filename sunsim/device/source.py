@@ -39,6 +39,7 @@ from sunsim.physics.eclipse import Occulter
 from sunsim.physics.sun import SunModel
 from sunsim.sensors.dss.accuracy import dss_labels
 from sunsim.sensors.dss.algorithms import BandAlgorithm, get_algorithm
+from sunsim.sensors.settings import resolve_settings
 from sunsim.transport.wave import WaveDirect
 
 MAX_GRID_FRAMES = 4096
@@ -154,7 +155,13 @@ class ArrayReadout:
 def readouts(desc: SensorDescription, index: dict[str, int], algorithm: str
              ) -> dict[str, ArrayReadout]:
     """The :class:`ArrayReadout` of each array in ``index``, running band algorithm
-    ``algorithm``."""
+    ``algorithm``.
+
+    The firmware settings ``desc`` leaves unset (threshold, band-width limit, exposure
+    ceiling) are derived from its design first (:func:`sunsim.sensors.settings.
+    resolve_settings`, one direct-light render per design and process), as every run does.
+    """
+    desc, _ = resolve_settings(desc)
     fn = get_algorithm(algorithm)
     return {k: ArrayReadout(ElectronicsModel.from_scene(desc, i), fn) for k, i in index.items()}
 

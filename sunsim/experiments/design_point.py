@@ -105,7 +105,7 @@ def study_curve(proj: xr.Dataset) -> np.ndarray:
     for i, alg in enumerate(proj["algorithm"].values):
         out[i], _ = three_sigma_curve(proj["error_deg"].sel(algorithm=alg).values, radius,
                                       STUDY_FIELD_DEG)
-    out[:, STUDY_FIELD_DEG > tested + 1e-6] = np.nan
+    out[:, tested + 1e-6 < STUDY_FIELD_DEG] = np.nan
     return out
 
 

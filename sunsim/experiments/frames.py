@@ -148,12 +148,15 @@ class Readout:
         (dn, saturated, lit), the exposure (ms), the noise-free expected DN and the
         noise-free power per component (W)."""
         if self.desc.kind == "qpd":
+            from sunsim.sensors.qpd.reasons import element_reasons
+
             elements = self.collected.response(frame)[0]  # (case, 4)
             det = frame.detectors[self.collected.index]
             out = []
             for k, seed in enumerate(seeds):
                 dn, lit = self.diode.read(np.broadcast_to(elements[k], (repeats, 4)), seed)
                 out.append([{"dn": dn.astype(np.uint16), "saturated": dn >= self.diode.top_dn,
+                             "reason": element_reasons(dn, self.diode),
                              "lit": np.asarray(lit), "exposure_ms": self.diode.integration_s
                              * 1e3, "exposure_code": -1,
                              "expected": self.diode.expected_dn(elements[k]),
@@ -171,11 +174,24 @@ class Readout:
                               seed=_seed(seed, i), exposure_s=float(t_s))
         shape = (repeats, *self.pixel_shape(i))
         return {"dn": counts.dn.reshape(shape), "saturated": counts.saturated.reshape(shape),
+                "reason": self.reasons(counts.dn.reshape(repeats, *power.shape[-2:]), model),
                 "lit": np.asarray(counts.illuminated).reshape(repeats),
                 "exposure_ms": float(t_s) * 1e3,
                 "exposure_code": -1 if code is None else int(code),
                 "expected": model.expected_dn(power, float(t_s)).reshape(shape[1:]),
                 "components": det.power_w[:, k].sum(axis=(-2, -1))}
+
+
+    def reasons(self, dn: np.ndarray, model) -> np.ndarray:
+        """Reason codes (repeat,) of one case's frames (repeat, rows, cols): the kind's checks
+        (:mod:`sunsim.sensors.dss.reasons`, :mod:`sunsim.sensors.aps.reasons`)."""
+        if self.desc.kind == "aps":
+            from sunsim.sensors.aps.reasons import spot_reasons
+
+            return spot_reasons(dn, model)
+        from sunsim.sensors.dss.reasons import profile_reasons
+
+        return profile_reasons(dn, model)
 
 
 def _one_case(frame: PowerFrame, k: int) -> PowerFrame:
@@ -231,9 +247,13 @@ def run_frames(desc: SensorDescription, cases: FrameCases, cfg: FramesConfig, *,
                exr_folder: Path | None = None, progress: Progress | None = None) -> xr.Dataset:
     """Render, read out and label every frame of ``cases``; EXR of each frame's irradiance into
     ``exr_folder`` (``frame_NNNNN.exr``, written as each batch finishes) if given."""
+    from sunsim.sensors.settings import resolve_settings
     from sunsim.transport.exr import write_exr
 
     cfg = cfg.model_copy(update={"optics": source_optics(cfg.optics, cases)})
+    # Firmware settings the scene leaves unset follow from its nominal design (ceiling,
+    # threshold, band width; sunsim/sensors/settings.py), in the run's own optics.
+    desc, derived = resolve_settings(desc, cfg.optics)
     desc = with_exposure(desc, cfg.exposure_ms)
     if cfg.exposure_ms is not None:
         cases.groups = [(None if s is None else with_exposure(s, cfg.exposure_ms), r, c)
@@ -245,6 +265,7 @@ def run_frames(desc: SensorDescription, cases: FrameCases, cfg: FramesConfig, *,
              for key, dtype in (("dn", np.uint16), ("saturated", np.int8))}
     expected = [np.zeros((n, *readout.pixel_shape(i)), np.float32) for i in range(n_det)]
     lit = np.zeros((n, reps, n_det), np.int8)
+    reason = np.zeros((n, reps, n_det), np.int8)
     exposure = np.zeros((n, n_det))
     code = np.zeros((n, n_det), np.int16)
     power = np.zeros((n, n_det, len(COMPONENTS)))
@@ -259,6 +280,7 @@ def run_frames(desc: SensorDescription, cases: FrameCases, cfg: FramesConfig, *,
             for i, det in enumerate(dets):
                 store["dn"][i][f], store["saturated"][i][f] = det["dn"], det["saturated"]
                 lit[f, :, i], exposure[f, i] = det["lit"], det["exposure_ms"]
+                reason[f, :, i] = det["reason"]
                 code[f, i], expected[i][f], power[f, i] = (det["exposure_code"],
                                                            det["expected"], det["components"])
             if exr_folder is not None:
@@ -266,5 +288,7 @@ def run_frames(desc: SensorDescription, cases: FrameCases, cfg: FramesConfig, *,
         done += idx.size
         if progress:
             progress(done, n)
-    return frames_dataset(readout, cases, cfg, store, expected, lit, exposure, code, power,
-                          optics)
+    ds = frames_dataset(readout, cases, cfg, store, expected, lit, exposure, code, power, optics,
+                        reason)
+    ds.attrs.update(derived.attrs())
+    return ds

@@ -13,6 +13,7 @@ from sunsim.atomic import atomic_write
 from sunsim.description.model import SensorDescription
 from sunsim.experiments.mission_dataset import FLAG
 from sunsim.frame import projected_angles
+from sunsim.sensors.reasons import CF_FLAG_ATTRS
 from sunsim.transport.frame import COMPONENTS
 
 
@@ -34,7 +35,8 @@ def truth_centres(desc: SensorDescription, suns: np.ndarray) -> tuple[np.ndarray
 
 def frames_dataset(readout, cases, cfg, store: dict[str, list[np.ndarray]],
                    expected: list[np.ndarray], lit: np.ndarray, exposure: np.ndarray,
-                   code: np.ndarray, power: np.ndarray, optics: tuple[str, ...]) -> xr.Dataset:
+                   code: np.ndarray, power: np.ndarray, optics: tuple[str, ...],
+                   reason: np.ndarray | None = None) -> xr.Dataset:
     """The labelled dataset of a run.
 
     ``readout``: the run's :class:`~sunsim.experiments.frames.Readout`; ``cases``: its
@@ -42,7 +44,8 @@ def frames_dataset(readout, cases, cfg, store: dict[str, list[np.ndarray]],
     ``store``: ``{"dn", "saturated"}`` → per detector (frame, repeat, pixels); ``expected``: per
     detector (frame, pixels) noise-free DN; ``lit`` (frame, repeat, detector); ``exposure`` (ms)
     and ``code`` (frame, detector); ``power`` (frame, detector, component) in W; ``optics``:
-    the direct-light model per rendered detector.
+    the direct-light model per rendered detector; ``reason`` (frame, repeat, detector): the
+    kind's reason codes (:mod:`sunsim.sensors.reasons`), omitted if None.
     """
     import sunsim
     from sunsim.description.loading import dumps
@@ -89,6 +92,10 @@ def frames_dataset(readout, cases, cfg, store: dict[str, list[np.ndarray]],
             "units": "1", "long_name": "factor on the rendered power: (r_ref / r)^2 of the "
                                        "Sun's distance"}),
     }
+    if reason is not None:
+        data["reason"] = (("frame", "repeat", "detector"), np.asarray(reason, np.int8), {
+            **CF_FLAG_ATTRS, "long_name": "why the frame would return no angle: the kind's "
+                                          "checks before any algorithm (0: they pass)"})
     data.update(cases.variables)
     coords = {"frame": np.arange(cases.n), "repeat": np.arange(cfg.repeats),
               "detector": readout.labels, "xyz": ["x", "y", "z"], "axis": ["col", "row"],

@@ -37,6 +37,8 @@ from sunsim.experiments.mission_dataset import FLAG, geometry_dataset
 from sunsim.experiments.mission_geometry import Geometry, mission_geometry, summary_figures
 from sunsim.physics.albedo_map import AlbedoMap, load_albedo_map
 from sunsim.physics.orbit import distance_au
+from sunsim.sensors.reasons import CF_FLAG_ATTRS
+from sunsim.sensors.settings import DerivedSettings, resolve_settings
 
 
 @dataclass
@@ -49,6 +51,8 @@ class MissionPlan:
     geometry: Geometry
     albedo_map: AlbedoMap | None
     key: str
+    #: per sensor, the firmware settings derived from its nominal design (output "dn" only)
+    settings: list[DerivedSettings] | None = None
 
     @property
     def reference_au(self) -> float:
@@ -69,6 +73,12 @@ def plan_mission(mission: Mission, base: Path | None = None) -> MissionPlan:
             raise SunsimInputError(f"the flight estimate along a mission supports slit sensors "
                                    f"(kind dss), not '{desc.kind}'; use output = 'power'",
                                    field=f"sensors.{s.name}")
+    settings = None
+    if mission.render.output == "dn":
+        # Each sensor's firmware settings the scene leaves unset follow from its nominal
+        # design (sunsim/sensors/settings.py); the scenes carry them, so the key does too.
+        resolved = [resolve_settings(d, mission.render.optics) for d in scenes]
+        scenes, settings = [r[0] for r in resolved], [r[1] for r in resolved]
     env = mission.environment
     amap = None
     if env.albedo_map:
@@ -77,7 +87,8 @@ def plan_mission(mission: Mission, base: Path | None = None) -> MissionPlan:
     sun = scenes[0].sun
     geometry = mission_geometry(mission, scenes, base, (sun.limb_darkening,
                                                         tuple(sun.limb_coefficients)))
-    return MissionPlan(mission, base, scenes, geometry, amap, settings_key(mission, scenes, amap))
+    return MissionPlan(mission, base, scenes, geometry, amap,
+                       settings_key(mission, scenes, amap, base), settings)
 
 
 def _builtin(name: str) -> bool:
@@ -87,10 +98,12 @@ def _builtin(name: str) -> bool:
 
 
 def settings_key(mission: Mission, scenes: list[SensorDescription],
-                 amap: AlbedoMap | None) -> str:
+                 amap: AlbedoMap | None, base: Path | None = None) -> str:
     """The key of everything a mission's result depends on: the study store's
-    :func:`~sunsim.experiments.study_store.key_of` over the mission's settings and each scene's
-    :func:`~sunsim.experiments.study_store.provenance` (scene, CAD digests, code versions)."""
+    :func:`~sunsim.experiments.study_store.key_of` over the mission's settings, each scene's
+    :func:`~sunsim.experiments.study_store.provenance` (scene, the bytes of the files it reads,
+    code versions) and the bytes of the mission's own files (attitude table, calibrations)."""
+    from sunsim.description.files import content_hashes, mission_files
     from sunsim.experiments import study_store
 
     settings = mission.model_dump(mode="json")
@@ -99,6 +112,9 @@ def settings_key(mission: Mission, scenes: list[SensorDescription],
                          for d in scenes],
               "albedo_map_sha256": None if amap is None else hashlib.sha256(
                   np.ascontiguousarray(amap.values).tobytes()).hexdigest()}
+    files = content_hashes(mission_files(mission, base))
+    if files:  # absent when the mission reads no file of its own (keys stay as before)
+        record["files_sha256"] = files
     return study_store.key_of(record)
 
 
@@ -119,6 +135,7 @@ def run_block(plan: MissionPlan, cals: list[dict | None], sl: slice) -> xr.Datas
            ("error", "error_albedo", "error_stray", "alpha_est", "beta_est")}
     sun_est = np.full((n, len(m.sensors), 3), np.nan)
     valid = np.zeros((n, len(m.sensors)), np.int8)
+    reason = np.zeros((n, len(m.sensors)), np.int8)
     per_array = {k: np.full((n, len(m.sensors), 2), np.nan) for k in
                  ("exposure_ms", "peak_dn", "saturated")}
     month = m.environment.albedo_month or (g.epoch + timedelta(seconds=float(g.t_s[sl][0]))).month
@@ -148,7 +165,7 @@ def run_block(plan: MissionPlan, cals: list[dict | None], sl: slice) -> xr.Datas
             continue
         out = mf.digitise(scene, frames, _seed(m.render.seed, sl.start, k) + 1, s.algorithm,
                           cals[k], s.solver)
-        sun_est[:, k], valid[:, k] = out["sun_est"], out["valid"]
+        sun_est[:, k], valid[:, k], reason[:, k] = out["sun_est"], out["valid"], out["reason"]
         est["error"][:, k] = np.where(out["valid"], _angle(g.sun_sensor[sl][:, k],
                                                            out["sun_est"]), np.nan)
         est["error_albedo"][:, k] = out["error_albedo_deg"]
@@ -170,6 +187,9 @@ def run_block(plan: MissionPlan, cals: list[dict | None], sl: slice) -> xr.Datas
                                    "brightest pixel (NaN: no albedo light)"})
     if m.render.output == "dn":
         _estimate_variables(ds, sun_est, valid, est, per_array, g, sl)
+        ds["reason"] = (("time", "sensor"), reason, {
+            **CF_FLAG_ATTRS, "long_name": "why the sensor reported no sun vector (0: it did; "
+                                          "eclipse and out-of-field steps: dark, too dim, ...)"})
     return ds
 
 
@@ -323,6 +343,8 @@ def dataset_attrs(plan: MissionPlan) -> dict:
         "mission_json": json.dumps(m.model_dump(mode="json")),
         "scenes_toml": json.dumps([dumps(d) for d in plan.scenes]),
         **{f"orbit_{k}": v for k, v in figures.items()},
+        **{k: v for s, d in zip(m.sensors, plan.settings or [], strict=False)
+           for k, v in d.prefixed_attrs(f"{s.name}_").items()},
     }
 
 

@@ -30,7 +30,9 @@ from sunsim.physics.albedo_map import OrientedAlbedoMap
 from sunsim.physics.eclipse import Occulter
 from sunsim.sensors.dss.accuracy import calibrate, dss_labels, estimate, profiles
 from sunsim.sensors.dss.calibration import ArrayCalibration, load_calibration
+from sunsim.sensors.dss.reasons import profile_reasons
 from sunsim.sensors.dss.solve import angle_between
+from sunsim.sensors.reasons import Reason, combine
 from sunsim.sensors.scoring import default_fov_deg, sweep_angles_deg
 from sunsim.transport.frame import COMPONENTS
 from sunsim.transport.wave import WaveDirect
@@ -222,6 +224,7 @@ def digitise(desc: SensorDescription, power: dict[str, np.ndarray], seed: int,
         out[f"exposure_ms:{label}"] = exposure_s * 1e3
         out[f"saturated:{label}"] = frame.saturated.reshape(len(total), -1).any(axis=-1)
         out[f"peak_dn:{label}"] = frame.dn.reshape(len(total), -1).max(axis=-1)
+        out[f"reason:{label}"] = profile_reasons(frame.dn, model)
         for v, comps in variants.items():
             p = power[label][list(comps)].sum(axis=0)
             expected = model.expected_dn(p, exposure_s)
@@ -239,11 +242,21 @@ def digitise(desc: SensorDescription, power: dict[str, np.ndarray], seed: int,
     dn = {label: out[f"dn:{label}"] for label in labels}
     s_est, valid = solve_one(dn, out[f"lit:{lab_a}"], out[f"lit:{lab_b}"])
     out["sun_est"], out["valid"] = s_est, valid
+    out["reason"] = step_reasons(valid, *(out[f"reason:{lab}"] for lab in (lab_a, lab_b)))
     est_nf = {v: solve_one(nf[v], lit_nf[v][lab_a], lit_nf[v][lab_b])[0] for v in variants}
     out["sun_est_noise_free"] = est_nf["total"]
     out["error_albedo_deg"] = angle_between(est_nf["total"], est_nf["direct_stray"])
     out["error_stray_deg"] = angle_between(est_nf["direct_stray"], est_nf["direct"])
     return out
+
+
+def step_reasons(valid: np.ndarray, *array_codes: np.ndarray) -> np.ndarray:
+    """One reason code per step (int8): valid where the flight estimate returned a sun vector;
+    else the first array's failed check (:func:`~sunsim.sensors.dss.reasons.profile_reasons`,
+    α first), else the algorithm's or solver's own refusal."""
+    checked = combine(*array_codes)
+    refused = np.where(checked == Reason.VALID, np.int8(Reason.ALGORITHM_REFUSED), checked)
+    return np.where(np.asarray(valid, bool), np.int8(Reason.VALID), refused).astype(np.int8)
 
 
 def estimate_angles_deg(s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -198,12 +198,18 @@ class Assembler:
         data = {}
         for name in names:
             ref = next(ds[name] for ds in self.pieces.values() if name in ds)
-            dtype = np.result_type(ref.dtype, np.float64) if ref.dtype.kind in "biuf" else object
-            full = np.full(shape + ref.shape, np.nan, dtype=dtype)
+            attrs_ = dict(ref.attrs)
+            if "flag_values" in attrs_:  # a CF flag stays an integer; -1 marks a point not done
+                dtype, fill = ref.dtype, -1
+            else:
+                dtype = (np.result_type(ref.dtype, np.float64) if ref.dtype.kind in "biuf"
+                         else object)
+                fill = np.nan
+            full = np.full(shape + ref.shape, fill, dtype=dtype)
             for idx, ds in self.pieces.items():
                 if name in ds and ds[name].shape == ref.shape:
                     full[idx] = ds[name].values
-            data[name] = (dims + ref.dims, full, dict(ref.attrs))
+            data[name] = (dims + ref.dims, full, attrs_)
         coords = {**self.coords,
                   **{c: (template.coords[c].dims, template.coords[c].values,
                          dict(template.coords[c].attrs)) for c in template.coords}}

@@ -135,8 +135,19 @@ def sensor_rows(ds: xr.Dataset) -> list[dict]:
                 if good.any() else math.nan,
                 "false reports": int(np.sum(sel["false_valid"].values)),
             })
+        if "reason" in ds:
+            row["most common reason invalid when seen"] = _reason_text(
+                np.asarray(sel["reason"].values)[fov & lit])
         rows.append(row)
     return rows
+
+
+def _reason_text(codes: np.ndarray) -> str:
+    """'too dim 12 %': the most common reason code of ``codes`` and its share; '–' if none."""
+    from sunsim.sensors.reasons import NAMES, most_common
+
+    found = most_common(codes)
+    return "–" if found is None else f"{NAMES[found[0]].replace('_', ' ')} {found[1]:.0%}"
 
 
 def _cell(v) -> str:
@@ -173,7 +184,10 @@ def write_summary(ds: xr.Dataset, path: str | Path, plots: list[Path] | None = N
         lines += ["| " + " | ".join(_cell(r[k]) for k in keys) + " |" for r in rows]
         lines += ["", "Errors over the steps with a reported sun, the Sun in the field and no "
                   "eclipse; 3σ = 3 × RMS. False reports: a sun vector reported while the Sun "
-                  "is out of the field or eclipsed.", ""]
+                  "is out of the field or eclipsed. Most common reason invalid: over the "
+                  "steps with the Sun in the field and out of umbra, the commonest reason code "
+                  "(variable "
+                  "`reason`, docs/accuracy.md §6) and its share of those steps.", ""]
     lines += _albedo_noise_lines(ds)
     for p in plots or []:
         lines.append(f"![{p.stem}]({Path(p).parent.name}/{p.name})")

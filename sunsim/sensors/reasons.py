@@ -1,5 +1,5 @@
 """Why a frame returned no angle: one reason code per frame, shared by every kind and dataset
-(docs/accuracy.md §5, SPEC §11).
+(docs/accuracy.md §6, SPEC §11).
 
 A flight algorithm distinguishes these cases, and so does every sunsim dataset: each frame that
 returns no angle carries exactly one code, stored as a CF flag variable (``flag_values`` and
@@ -55,7 +55,7 @@ CF_FLAG_ATTRS = {
     "flag_values": np.array([int(r) for r in Reason], dtype=np.int8),
     "flag_meanings": " ".join(NAMES[r] for r in Reason),
     "definition": "; ".join(f"{int(r)} {NAMES[r]}: {MEANINGS[r]}" for r in Reason)
-                  + " (docs/accuracy.md §5)",
+                  + " (docs/accuracy.md §6)",
 }
 
 
@@ -77,6 +77,17 @@ def combine(*codes: np.ndarray) -> np.ndarray:
     for c in reversed(codes):
         out = np.where(np.asarray(c) != Reason.VALID, np.asarray(c, dtype=np.int8), out)
     return out
+
+
+def with_refusals(checked: np.ndarray, error: np.ndarray) -> np.ndarray:
+    """Per frame: :attr:`Reason.VALID` where it returned an angle (``error`` finite); else the
+    checks' code ``checked``, or :attr:`Reason.ALGORITHM_REFUSED` where it passed them.
+    ``checked`` broadcasts over ``error``'s shape. (A kind whose algorithms do not refuse a
+    frame the checks failed, a saturated APS spot say, still records the angle as valid.)"""
+    checked = np.broadcast_to(np.asarray(checked, np.int8), np.shape(error))
+    ok = np.isfinite(error)
+    refused = np.where(checked == Reason.VALID, np.int8(Reason.ALGORITHM_REFUSED), checked)
+    return np.where(ok, np.int8(Reason.VALID), refused).astype(np.int8)
 
 
 def counts(codes: np.ndarray) -> dict[Reason, int]:

@@ -38,18 +38,26 @@ from sunsim.sensors.aps.algorithms import ALGORITHMS, SpotEstimate
 from sunsim.sensors.aps.calibration import PinholeCalibration, fit_pinhole
 from sunsim.sensors.aps.layout import PinholeLayout
 from sunsim.sensors.aps.readout import SpotFrames, expected_window_e, read_out
+from sunsim.sensors.aps.reasons import spot_reasons
 from sunsim.sensors.dss.crb import crb_variance
 from sunsim.sensors.dss.solve import angle_between
 from sunsim.sensors.plugins import ENTRY_POINT_GROUP, load_plugin, run_plugin
+from sunsim.sensors.reasons import CF_FLAG_ATTRS, with_refusals
 from sunsim.sensors.registry import SensorKind
 from sunsim.sensors.scoring import (
     DARK_SUN,
     AccuracyConfig,
     Progress,
+    ScoreField,
+    curve_radii_deg,
+    field_radius_deg,
+    meets_requirement,
+    resolve_field,
     run_attrs,
     score,
     sweep_angles_deg,
     test_directions_deg,
+    three_sigma_curve,
 )
 from sunsim.transport.render import Renderer
 
@@ -152,7 +160,9 @@ def run_aps_accuracy(desc: SensorDescription, cfg: AccuracyConfig | None = None,
     layout = PinholeLayout.from_scene(desc)
     k_det = next(i for i, d in enumerate(desc.detector) if d.label == layout.label)
     rho = SunModel.from_scene(desc.sun).angular_radius_rad
-    fov = cfg.fov_deg or layout.default_fov_deg(rho)
+    field = resolve_field(cfg, PinholeImageSensor.geometric_field_deg(desc),
+                          layout.default_fov_deg(rho))
+    fov = field.tested_deg
     cal_deg = sweep_angles_deg(fov, cfg.step_deg)
     zeros = np.zeros_like(cal_deg)
     renderer = Renderer(desc, optics=cfg.optics)
@@ -168,12 +178,17 @@ def run_aps_accuracy(desc: SensorDescription, cfg: AccuracyConfig | None = None,
     suns_a, suns_b = sun_vector_deg(cal_deg, zeros), sun_vector_deg(zeros, cal_deg)
     sweep_a, _ = go(suns_a, 1, "calibrate α")
     sweep_b, _ = go(suns_b, 2, "calibrate β")
-    t_a, t_b = test_directions_deg(cfg, float(cal_deg[-1]))
+    t_a, t_b = test_directions_deg(cfg, fov)
     suns = sun_vector_deg(t_a, t_b)
     n = suns.shape[0]
     test, test_det = go(np.vstack([suns, [DARK_SUN]]) if cfg.dark_check else suns, 3, "test")
     crb = crb_std_px(expected_window_e(test_det, model)[:n], model)
-    radius = np.maximum(np.abs(t_a), np.abs(t_b))
+    radius = field_radius_deg(t_a, t_b)
+    radii = curve_radii_deg(radius)
+    # the checks before any algorithm, on the window each algorithm reads (repeat, case)
+    checked = spot_reasons(test.window_dn[:, :n], model)
+    reason = np.zeros((len(names), 1, cfg.repeats, n), np.int8)
+    curve = np.full((2, len(names), 1, radii.size), np.nan)
 
     m, reps = len(names), cfg.repeats
     keys = ("error_deg", "error_alpha_deg", "error_beta_deg", "alpha_est_deg", "beta_est_deg")
@@ -214,10 +229,30 @@ def run_aps_accuracy(desc: SensorDescription, cfg: AccuracyConfig | None = None,
         var["alpha_est_deg"][i, 0], var["beta_est_deg"][i, 0] = a_est, b_est
         var["error_deg"][i, 0] = angle_between(suns, s_est)
         var["error_alpha_deg"][i, 0], var["error_beta_deg"][i, 0] = a_est - t_a, b_est - t_b
-        for key, value in score(var["error_deg"][i, 0], radius, cfg.threshold_deg).items():
+        reason[i, 0] = with_refusals(checked, var["error_deg"][i, 0])
+        curve[:, i, 0] = three_sigma_curve(var["error_deg"][i, 0], radius, radii)
+        for key, value in score(var["error_deg"][i, 0], radius, cfg.threshold_deg,
+                                field.score_deg).items():
             stats.setdefault(key, np.full((m, 1), np.nan))[i, 0] = value
-    return _dataset(desc, cfg, fov, layout, names, cal_deg, suns, t_a, t_b, var, stats, pos,
-                    cal_pos, cal_fit, crb, eff, dark_valid, test.saturated[:, :n])
+    ds = _dataset(desc, cfg, fov, layout, names, cal_deg, suns, t_a, t_b, var, stats, pos,
+                  cal_pos, cal_fit, crb, eff, dark_valid, test.saturated[:, :n])
+    return _add_reasons(ds, cfg, field, reason, checked, curve, radii)
+
+
+def _add_reasons(ds: xr.Dataset, cfg: AccuracyConfig, field: ScoreField, reason: np.ndarray,
+                 checked: np.ndarray, curve: np.ndarray, radii: np.ndarray) -> xr.Dataset:
+    """The reason codes, the 3σ-against-field curve, the requirement and the fields."""
+    ds["reason"] = (("algorithm", "solver", "repeat", "case"), reason, CF_FLAG_ATTRS)
+    ds["frame_reason"] = (("repeat", "case"), checked, {
+        **CF_FLAG_ATTRS, "long_name": "the checks alone, before any algorithm (an algorithm "
+                                      "may still return an angle where they fail)"})
+    ds = ds.assign_coords(field=("field", radii))
+    ds["three_sigma_field_deg"] = (("algorithm", "solver", "field"), curve[0], {"units": "deg"})
+    ds["valid_fraction_field"] = (("algorithm", "solver", "field"), curve[1], {"units": "1"})
+    if (met := meets_requirement(ds["three_sigma_deg"].values, cfg)) is not None:
+        ds["meets_requirement"] = (("algorithm", "solver"), met)
+    ds.attrs.update(field.attrs())
+    return ds
 
 
 def _dataset(desc, cfg, fov, layout, names, cal_deg, suns, t_a, t_b, var, stats, pos, cal_pos,

@@ -1,5 +1,5 @@
 """The geometric field of a slit sensor: how far the Sun can move before its band leaves the
-array (SPEC §11, docs/accuracy.md §4).
+array (SPEC §11, docs/accuracy.md §5).
 
 An axis sees the Sun while the whole band falls on the array,
 

@@ -59,14 +59,23 @@ from sunsim.sensors.qpd.geometry import (
     qpd_fov_deg,
 )
 from sunsim.sensors.qpd.readout import Readout, Response, element_response, render_readout
+from sunsim.sensors.qpd.reasons import element_reasons
+from sunsim.sensors.reasons import CF_FLAG_ATTRS, with_refusals
 from sunsim.sensors.registry import SensorKind
 from sunsim.sensors.scoring import (
     DARK_SUN,
     AccuracyConfig,
     Progress,
+    ScoreField,
+    curve_radii_deg,
+    field_radius_deg,
+    meets_requirement,
+    resolve_field,
     run_attrs,
     score,
     test_directions_deg,
+    three_sigma_curve,
+    within,
 )
 
 __all__ = ["METHODS", "Photodiode", "QPDGeometry", "fine_fov_deg", "qpd_fov_deg",
@@ -129,15 +138,26 @@ def _estimate(cal: QPDCalibration, method: str, dn: np.ndarray, lit: np.ndarray)
 
 
 def evaluate(cal: QPDCalibration, test: Readout, n: int, methods: tuple[str, ...],
-             cfg: AccuracyConfig) -> dict[str, tuple]:
+             cfg: AccuracyConfig, field: ScoreField | None = None,
+             checked: np.ndarray | None = None) -> dict[str, tuple]:
     """Per-method estimates, errors and scores on the test readouts (the first ``n`` cases;
-    any later case is the dark frame). Returns dataset variables."""
+    any later case is the dark frame). Returns dataset variables.
+
+    ``field``: the run's fields (scores over ``field.score_deg``; None: every direction);
+    ``checked``: the readouts' reason codes before any method (repeat, n)
+    (:func:`~sunsim.sensors.qpd.reasons.element_reasons`; None: all valid)."""
     suns = test.suns[:n]
     t_a, t_b = (np.degrees(v) for v in projected_angles(suns))
-    radius = np.maximum(np.abs(t_a), np.abs(t_b))
+    radius = field_radius_deg(t_a, t_b)
+    score_deg = None if field is None else field.score_deg
+    inside = np.ones(n, bool) if score_deg is None else within(radius, score_deg)
+    radii = curve_radii_deg(radius)
     m, reps = len(methods), test.dn.shape[0]
+    checked = np.zeros((reps, n), np.int8) if checked is None else checked
     keys = ("error_deg", "error_alpha_deg", "error_beta_deg", "alpha_est_deg", "beta_est_deg")
     var = {k: np.full((m, reps, n), np.nan) for k in keys}
+    reason = np.zeros((m, reps, n), np.int8)
+    curve = np.full((2, m, radii.size), np.nan)
     spot, ratio = np.full((2, m, 2, reps, n), np.nan)
     stats: dict[str, np.ndarray] = {}
     dark_valid = np.zeros(m, dtype=bool)
@@ -154,9 +174,12 @@ def evaluate(cal: QPDCalibration, test: Readout, n: int, methods: tuple[str, ...
         spot[i] = np.where(np.isfinite(s_est[..., 2]), x[:, :n], np.nan), \
             np.where(np.isfinite(s_est[..., 2]), y[:, :n], np.nan)
         ratio[i] = np.stack(cal.ratios(method, test.dn))[..., :n]
-        values = {**score(var["error_deg"][i], radius, cfg.threshold_deg),
-                  **error_statistics(var["error_deg"][i]),
-                  **convergence.convergence_scores(suns, s_est, loo)}
+        reason[i] = with_refusals(checked, var["error_deg"][i])
+        curve[:, i] = three_sigma_curve(var["error_deg"][i], radius, radii)
+        values = {**score(var["error_deg"][i], radius, cfg.threshold_deg, score_deg),
+                  **error_statistics(var["error_deg"][i][:, inside]),
+                  **convergence.convergence_scores(suns[inside], s_est[:, inside],
+                                                   loo[:, :, inside])}
         for key, value in values.items():
             stats.setdefault(key, np.full(m, np.nan))[i] = value
     dims3 = ("algorithm", "repeat", "case")
@@ -164,10 +187,18 @@ def evaluate(cal: QPDCalibration, test: Readout, n: int, methods: tuple[str, ...
     data.update({k: ("algorithm", v) for k, v in stats.items()})
     data.update(
         valid=(dims3, np.isfinite(var["error_deg"])),
+        reason=(dims3, reason, CF_FLAG_ATTRS),
+        frame_reason=(("repeat", "case"), checked, {
+            **CF_FLAG_ATTRS, "long_name": "the checks alone, before any method (a method may "
+                                          "still return an angle where they fail)"}),
+        three_sigma_field_deg=(("algorithm", "field"), curve[0], {"units": "deg"}),
+        valid_fraction_field=(("algorithm", "field"), curve[1], {"units": "1"}),
         spot_est_mm=(("algorithm", "axis", "repeat", "case"), spot, {"units": "mm"}),
         ratio=(("algorithm", "axis", "repeat", "case"), ratio),
         dark_reported_valid=("algorithm", dark_valid),
     )
+    if (met := meets_requirement(stats["three_sigma_deg"], cfg)) is not None:
+        data["meets_requirement"] = ("algorithm", met)
     return data
 
 
@@ -209,7 +240,9 @@ def run_qpd_accuracy(desc: SensorDescription, cfg: AccuracyConfig | None = None,
     qm = qpd_method(method)
     methods = select_methods(cfg.algorithms)
     geom = QPDGeometry.from_scene(desc)
-    fov = cfg.fov_deg or fov_by_definition_deg(geom, qm.fov)
+    field = resolve_field(cfg, QuadrantSensor.geometric_field_deg(desc),
+                          fov_by_definition_deg(geom, qm.fov))
+    fov = field.tested_deg
     cal_deg, incl = cal_angles_deg(fov, cfg.step_deg), inclinations_deg(qm, fov)
     if collection == "off":
         renderer, response = Renderer(desc, optics=cfg.optics), element_response(desc)
@@ -245,7 +278,7 @@ def run_qpd_accuracy(desc: SensorDescription, cfg: AccuracyConfig | None = None,
     suns = sun_vector_deg(t_a, t_b)
     test = go(np.vstack([suns, [DARK_SUN]]) if cfg.dark_check else suns, 3, "test")
     cal = calibrate_qpd(geom, sets, lut_grid, methods, qm)
-    data = evaluate(cal, test, n, methods, cfg)
+    data = evaluate(cal, test, n, methods, cfg, field, element_reasons(test.dn[:, :n], diode))
     coeff = np.stack([cal.coefficients_mm.get(m, np.full((2, len(POWERS)), np.nan))
                       for m in methods])
     data.update(
@@ -265,9 +298,11 @@ def run_qpd_accuracy(desc: SensorDescription, cfg: AccuracyConfig | None = None,
               "axis": ["x", "y"], "element": list(ELEMENTS), "power": list(POWERS),
               "correction": ["none", "gap"], "xyz": ["x", "y", "z"],
               "alpha_true_deg": ("case", t_a), "beta_true_deg": ("case", t_b),
-              "cal_angle_deg": ("cal_point", cal_deg), "inclination_deg": incl}
+              "cal_angle_deg": ("cal_point", cal_deg), "inclination_deg": incl,
+              "field": ("field", curve_radii_deg(field_radius_deg(t_a, t_b)))}
     attrs = qpd_attrs(desc, cfg, fov, geom, qm, rays, lut_deg.size**2 if lut_grid else 0)
-    return xr.Dataset(data, coords=coords, attrs={**attrs, **budget, "collection": physics})
+    return xr.Dataset(data, coords=coords, attrs={**attrs, **budget, "collection": physics,
+                                                  **field.attrs()})
 
 
 def full_scale_spot_w(desc: SensorDescription) -> float:
@@ -292,7 +327,8 @@ def qpd_attrs(desc: SensorDescription, cfg: AccuracyConfig, fov: float, geom: QP
         "height_mm": geom.height_mm, "spot_radius_mm": geom.spot_radius_mm,
         "element_mm": geom.element_mm, "gap_mm": geom.gap_mm,
         "fine_fov_deg": fine_fov_deg(geom), "lut_grid_points": lut_points,
-        "tested_fov_definition": ("cfg.fov_deg as given" if cfg.fov_deg else fov_def),
+        "tested_fov_definition": ("cfg.fov_deg as given" if cfg.fov_deg else
+                                  "the required field" if cfg.requirement_fov_deg else fov_def),
         "three_sigma_definition": "3 x RMS of the angle error (three_sigma_deg = "
                                   "three_sigma_rms_deg); three_sigma_std_deg is 3 x the standard "
                                   "deviation about the mean; p9973_deg the 99.73 percentile",

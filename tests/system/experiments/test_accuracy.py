@@ -66,7 +66,8 @@ def test_whole_field_point_of_the_curve_is_the_headline_and_every_frame_has_a_re
     outer = ds["three_sigma_field_deg"].sel(field=40.0, method="nearest")
     assert np.allclose(outer.values, ds["three_sigma_deg"].values, rtol=1e-12)
     assert ((ds["reason"].values != 0) == ~np.isfinite(ds["error_deg"].values)).all()
-    assert ds.attrs["tested_field_deg"] == 40.0 and ds.attrs["geometric_field_deg"] > 40.0
+    assert ds.attrs["tested_field_deg"] == 40.0
+    assert ds.attrs["geometric_field_deg"] > 40.0
 
 
 def test_projected_solver_beats_coupled_off_axis(ds):

@@ -61,6 +61,15 @@ def test_mission_run_follows_the_eclipse_and_resumes(tmp_path, monkeypatch):
         assert ds[name].attrs["units"] == unit
         assert ds[name].attrs["long_name"]
     assert ds["shadow"].attrs["flag_meanings"] == "sunlit penumbra umbra"
+    # a reason code per step and sensor: valid exactly where a sun came back, dark in umbra
+    reason = ds["reason"].sel(sensor="zenith").values
+    assert ds["reason"].dtype == np.int8
+    assert "flag_meanings" in ds["reason"].attrs
+    np.testing.assert_array_equal(reason == 0, ds["valid"].sel(sensor="zenith").values == 1)
+    assert np.all(reason[visible == 0.0] == 1)
+    from sunsim.plots.mission import sensor_rows
+
+    assert "most common reason invalid when seen" in sensor_rows(ds)[0]
     assert "dn_zenith_alpha" in ds
     on_disk = xr.open_dataset(tmp_path / "m.nc")
     assert on_disk.sizes["time"] == ds.sizes["time"]

@@ -60,7 +60,7 @@ def test_a_directions_file_run_writes_netcdf_summary_preview_and_exr(tmp_path, r
     assert ds.sizes["repeat"] == 2
     for name in list(ds.data_vars) + list(ds.coords):
         if ds[name].dtype.kind in "fiu" and name not in ("frame", "repeat") \
-                and not name.startswith(("pixel_", "saturated", "lit", "valid", "dark")):
+                and not name.startswith(("pixel_", "saturated", "lit", "valid", "dark", "reason")):
             assert "units" in ds[name].attrs, name
         assert "long_name" in ds[name].attrs or name in ds.coords, name
     assert (tmp_path / "f.md").read_text().count("dn_alpha") >= 1
