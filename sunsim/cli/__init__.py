@@ -36,6 +36,7 @@ def _register() -> None:
         accuracy,
         budget,
         device,
+        export_model,
         frames,
         mission,
         optimize,
@@ -51,7 +52,7 @@ def _register() -> None:
     if getattr(app, "_sunsim_registered", False):
         return
     for module in (scene, render, accuracy, study, tolerance, validate, device, mission, frames,
-                   budget, optimize):
+                   budget, optimize, export_model):
         module.register(app)
     reflow_help(app)
     app._sunsim_registered = True  # type: ignore[attr-defined]

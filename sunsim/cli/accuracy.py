@@ -29,37 +29,12 @@ DASK_START_S = 5.0
 
 
 def plan(desc: object, cfg: object) -> dict[str, int]:
-    """What an accuracy run of ``desc`` renders: directions, renders and total sun rays.
-
-    A DSS renders every direction once (the noise repeats are electronics); a QPD renders each
-    direction ``repeats`` times (fresh rays are its noise), plus the LUT grid when asked for.
-    """
-    import numpy as np
-
+    """What an accuracy run of ``desc`` renders (the kind's
+    :meth:`~sunsim.sensors.registry.SensorKind.plan`): directions, renders and sun rays."""
     from sunsim.sensors.registry import sensor_kind
-    from sunsim.sensors.scoring import sweep_angles_deg, test_directions_deg
 
-    cases = cfg.random_cases or cfg.grid * cfg.grid
-    dark = int(cfg.dark_check)
-    if desc.kind == "qpd":
-        from sunsim.sensors.qpd import accuracy as qpd
-
-        geom = qpd.QPDGeometry.from_scene(desc)
-        fov = cfg.fov_deg or qpd.qpd_fov_deg(geom)
-        sweep = qpd.cal_angles_deg(fov, cfg.step_deg).size
-        methods = qpd.select_methods(cfg.algorithms)
-        lut = qpd.lut_axis_deg(qpd.cal_angles_deg(fov, cfg.step_deg),
-                               qpd.fine_fov_deg(geom)).size ** 2 if "lut" in methods else 0
-        directions = 2 * sweep + lut + cases + dark
-        renders = directions * cfg.repeats
-    else:
-        fov = (cfg.fov_deg or cfg.requirement_fov_deg
-               or sensor_kind(desc.kind).geometric_field_deg(desc))
-        cal = sweep_angles_deg(fov, cfg.step_deg)
-        directions = 2 * cal.size + np.size(test_directions_deg(cfg, fov)[0]) + dark
-        renders = directions
-    return {"directions": int(directions), "renders": int(renders),
-            "rays": int(renders) * cfg.rays}
+    p = sensor_kind(desc.kind).plan(desc, cfg)
+    return {"directions": p.directions, "renders": p.renders, "rays": p.rays}
 
 
 def options_plan(desc: object, options: dict) -> dict[str, int]:
@@ -67,6 +42,7 @@ def options_plan(desc: object, options: dict) -> dict[str, int]:
     (:class:`~sunsim.experiments.study_spec.StudyOptions` as a dict): the accuracy run, and for
     a study's slit sensors the boresight frame (signal, stray) and the albedo frames."""
     from sunsim.experiments.design_point import ACCURACY_KEYS, ALBEDO_DIRECTIONS
+    from sunsim.sensors.registry import sensor_kind
     from sunsim.sensors.scoring import AccuracyConfig
 
     if options.get("mode") == "design":
@@ -76,7 +52,7 @@ def options_plan(desc: object, options: dict) -> dict[str, int]:
         fields["algorithms"] = tuple(fields["algorithms"])
     cfg = AccuracyConfig(**fields, seed=int(options.get("seed", 0)))
     out = plan(desc, cfg)
-    if options.get("study_extras", True) and desc.kind == "dss":
+    if options.get("study_extras", True) and sensor_kind(desc.kind).study_extras:
         albedo = ALBEDO_DIRECTIONS if int(options.get("albedo_rays", 0)) > 0 else 0
         out["renders"] += 1 + albedo
         out["rays"] += cfg.rays * (1 + albedo) + albedo * int(options["albedo_rays"])
@@ -261,24 +237,9 @@ def field_tables(ds: object) -> list:
 
 def check_algorithms(kind: str, names: tuple[str, ...] | None) -> None:
     """Every ``--algorithm`` must name one of the kind's algorithms or a loadable plug-in."""
-    if not names:
-        return
-    try:
-        if kind == "qpd":
-            from sunsim.sensors.qpd.accuracy import select_methods
+    from sunsim.sensors.registry import checked_algorithms
 
-            select_methods(names)
-        elif kind == "aps":
-            from sunsim.sensors.aps.accuracy import select_algorithms
-
-            select_algorithms(names)
-        else:
-            from sunsim.sensors.plugins import load_plugin
-
-            for name in names:
-                load_plugin(name)
-    except SunsimInputError as exc:
-        raise SunsimInputError(exc.reason, field="--algorithm") from None
+    checked_algorithms(kind, names)
 
 
 #: The CLI flag of each AccuracyConfig field, for one-line errors that name the flag.

@@ -115,24 +115,12 @@ def tolerance_command(
 
 
 def check_judged(kind: str, algorithm: str | None) -> None:
-    """``--algorithm`` must name one the run scores (a DSS: the built-in band algorithms; a
-    QPD: its methods), before the run rather than after it."""
-    if algorithm is None:
-        return
-    if kind == "dss":
-        from sunsim.sensors.dss.algorithms import ALGORITHMS
+    """``--algorithm`` must name one of the kind's built-ins, which a tolerance run scores,
+    before the run rather than after it."""
+    from sunsim.sensors.registry import sensor_kind
 
-        names = tuple(ALGORITHMS)
-    elif kind == "qpd":
-        from sunsim.sensors.qpd.accuracy import METHODS
-
-        names = METHODS
-    else:
-        from sunsim.cli.accuracy import check_algorithms
-
-        check_algorithms(kind, (algorithm,))
-        return
-    if algorithm not in names:
+    names = sensor_kind(kind).builtins
+    if algorithm is not None and algorithm not in names:
         raise SunsimInputError(f"no algorithm '{algorithm}' in a tolerance run; one of: "
                                f"{', '.join(names)}", field="--algorithm")
 

@@ -150,7 +150,7 @@ def check_budget(desc: SensorDescription, settings: BudgetSettings) -> None:
     from sunsim.sensors.registry import sensor_kind
     from sunsim.sensors.scoring import resolve_field
 
-    if desc.kind != "dss":
+    if not sensor_kind(desc.kind).budget:
         raise SunsimInputError(f"the error budget is for slit sensors (kind 'dss'), not "
                                f"'{desc.kind}'", field="kind")
     cfg = settings.accuracy_config()

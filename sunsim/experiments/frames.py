@@ -35,11 +35,13 @@ from sunsim.description.base import Settings
 from sunsim.description.model import SensorDescription
 from sunsim.experiments.frames_dataset import frames_dataset, write_frames
 from sunsim.experiments.frames_sources import FrameCases
+from sunsim.sensors.readout import FrameReadout, noise_seed
+from sunsim.sensors.registry import sensor_kind
 from sunsim.transport.frame import COMPONENTS, DetectorFrame, PowerFrame
 
 #: Cases × pixels per render call: bounds the tally's memory (an APS image is 1 M pixels).
 MAX_PIXEL_CASES = 2_000_000
-__all__ = ["FramesConfig", "Readout", "frames_dataset", "run_frames", "write_frames"]
+__all__ = ["FramesConfig", "frames_dataset", "run_frames", "write_frames"]
 Progress = Callable[[int, int], None]
 
 
@@ -89,8 +91,7 @@ class FramesConfig(Settings):
     expected: bool = False
 
 
-def _seed(*parts: int) -> int:
-    return int(np.random.SeedSequence([int(p) for p in parts]).generate_state(1)[0] % 2**31)
+_seed = noise_seed
 
 
 def with_exposure(desc: SensorDescription, exposure_ms: float | None) -> SensorDescription:
@@ -100,98 +101,6 @@ def with_exposure(desc: SensorDescription, exposure_ms: float | None) -> SensorD
     return desc.with_updates({"electronics.auto_exposure": False,
                               "electronics.exposure_code": None,
                               "electronics.exposure_ms": float(exposure_ms)})
-
-
-# ---------------------------------------------------------------------- the kind's readout
-class Readout:
-    """Power frames → DN of one scene: its render description and per-detector electronics."""
-
-    def __init__(self, desc: SensorDescription) -> None:
-        self.desc = desc
-        self.labels = [d.label for d in desc.detector]
-        self.render_desc = desc
-        if desc.kind == "qpd":
-            from sunsim.electronics.photodiode import Photodiode
-            from sunsim.sensors.qpd.accuracy import full_scale_spot_w
-            from sunsim.sensors.qpd.collected import CollectedQPD
-
-            self.collected = CollectedQPD.build(desc)
-            self.render_desc = self.collected.description
-            self.diode = Photodiode.from_scene(desc, full_scale_spot_w(desc),
-                                               self.collected.index)
-        else:
-            from sunsim.electronics.line_array import ElectronicsModel
-
-            self.models = [ElectronicsModel.from_scene(desc, i) for i in range(len(self.labels))]
-
-    def pixel_shape(self, i: int) -> tuple[int, ...]:
-        """One frame's DN shape of detector ``i``: (pixel,), (row, col) or (element,)."""
-        if self.desc.kind == "qpd":
-            return (4,)
-        det = self.desc.detector[i]
-        return (det.cols,) if det.rows == 1 else (det.rows, det.cols)
-
-    def full_scale_dn(self, i: int) -> int:
-        return self.diode.top_dn if self.desc.kind == "qpd" else self.models[i].full_scale_dn
-
-    @staticmethod
-    def render_description(desc: SensorDescription) -> SensorDescription:
-        """The description rendered for ``desc``: a QPD's diode as a fine map of bins."""
-        if desc.kind != "qpd":
-            return desc
-        from sunsim.sensors.qpd.collected import CollectedQPD
-
-        return CollectedQPD.build(desc).description
-
-    def read(self, frame: PowerFrame, seeds: list[int], repeats: int) -> list[list[dict]]:
-        """Every case k of ``frame`` with noise seed ``seeds[k]``: per detector, repeats ×
-        (dn, saturated, lit), the exposure (ms), the noise-free expected DN and the
-        noise-free power per component (W)."""
-        if self.desc.kind == "qpd":
-            from sunsim.sensors.qpd.reasons import element_reasons
-
-            elements = self.collected.response(frame)[0]  # (case, 4)
-            det = frame.detectors[self.collected.index]
-            out = []
-            for k, seed in enumerate(seeds):
-                dn, lit = self.diode.read(np.broadcast_to(elements[k], (repeats, 4)), seed)
-                out.append([{"dn": dn.astype(np.uint16), "saturated": dn >= self.diode.top_dn,
-                             "reason": element_reasons(dn, self.diode),
-                             "lit": np.asarray(lit), "exposure_ms": self.diode.integration_s
-                             * 1e3, "exposure_code": -1,
-                             "expected": self.diode.expected_dn(elements[k]),
-                             "components": det.power_w[:, k].sum(axis=(-2, -1))}])
-            return out
-        return [[self._read_array(i, det, model, k, seed, repeats)
-                 for i, (det, model) in enumerate(zip(frame.detectors, self.models, strict=True))]
-                for k, seed in enumerate(seeds)]
-
-    def _read_array(self, i: int, det: DetectorFrame, model, k: int, seed: int,
-                    repeats: int) -> dict:
-        power = det.total_w()[k].astype(np.float64)
-        t_s, code = model.resolve_exposure(power)
-        counts = model.render(np.broadcast_to(power, (repeats, *power.shape)),
-                              seed=_seed(seed, i), exposure_s=float(t_s))
-        shape = (repeats, *self.pixel_shape(i))
-        return {"dn": counts.dn.reshape(shape), "saturated": counts.saturated.reshape(shape),
-                "reason": self.reasons(counts.dn.reshape(repeats, *power.shape[-2:]), model),
-                "lit": np.asarray(counts.illuminated).reshape(repeats),
-                "exposure_ms": float(t_s) * 1e3,
-                "exposure_code": -1 if code is None else int(code),
-                "expected": model.expected_dn(power, float(t_s)).reshape(shape[1:]),
-                "components": det.power_w[:, k].sum(axis=(-2, -1))}
-
-
-    def reasons(self, dn: np.ndarray, model) -> np.ndarray:
-        """Reason codes (repeat,) of one case's frames (repeat, rows, cols): the kind's checks
-        (:mod:`sunsim.sensors.dss.reasons`, :mod:`sunsim.sensors.aps.reasons`)."""
-        if self.desc.kind == "aps":
-            from sunsim.sensors.aps.reasons import spot_reasons
-
-            return spot_reasons(dn, model)
-        from sunsim.sensors.dss.reasons import profile_reasons
-
-        return profile_reasons(dn, model)
 
 
 def _one_case(frame: PowerFrame, k: int) -> PowerFrame:
@@ -205,7 +114,7 @@ def _one_case(frame: PowerFrame, k: int) -> PowerFrame:
 
 
 # ---------------------------------------------------------------------- rendering
-def render_batches(readout: Readout, cases: FrameCases, cfg: FramesConfig):
+def render_batches(readout: FrameReadout, cases: FrameCases, cfg: FramesConfig):
     """Yield (frame indices, PowerFrame) batch by batch, the power scaled per frame."""
     from sunsim.transport.render import MAX_LAUNCH_RAYS, Renderer
 
@@ -214,7 +123,7 @@ def render_batches(readout: Readout, cases: FrameCases, cfg: FramesConfig):
     optics = source_optics(cfg.optics, cases)
     for g, (scene, rows, tracer_cases) in enumerate(cases.groups):
         render_desc = (readout.render_desc if scene is None
-                       else Readout.render_description(scene))
+                       else readout.render_description(scene))
         key = render_desc.model_dump_json()
         if held is None or held[0] != key:
             held = (key, Renderer(render_desc, optics=optics))
@@ -258,7 +167,7 @@ def run_frames(desc: SensorDescription, cases: FrameCases, cfg: FramesConfig, *,
     if cfg.exposure_ms is not None:
         cases.groups = [(None if s is None else with_exposure(s, cfg.exposure_ms), r, c)
                         for s, r, c in cases.groups]
-    readout = Readout(desc)
+    readout = sensor_kind(desc.kind).readout(desc)
     n, reps, n_det = cases.n, cfg.repeats, len(readout.labels)
     store = {key: [np.zeros((n, reps, *readout.pixel_shape(i)), dtype)
                    for i in range(n_det)]
@@ -278,11 +187,11 @@ def run_frames(desc: SensorDescription, cases: FrameCases, cfg: FramesConfig, *,
         seeds = [_seed(cfg.seed, 2, int(f)) for f in idx]
         for j, (f, dets) in enumerate(zip(idx, readout.read(frame, seeds, reps), strict=True)):
             for i, det in enumerate(dets):
-                store["dn"][i][f], store["saturated"][i][f] = det["dn"], det["saturated"]
-                lit[f, :, i], exposure[f, i] = det["lit"], det["exposure_ms"]
-                reason[f, :, i] = det["reason"]
-                code[f, i], expected[i][f], power[f, i] = (det["exposure_code"],
-                                                           det["expected"], det["components"])
+                store["dn"][i][f], store["saturated"][i][f] = det.dn, det.saturated
+                lit[f, :, i], exposure[f, i] = det.lit, det.exposure_ms
+                reason[f, :, i] = det.reason
+                code[f, i], expected[i][f], power[f, i] = (det.exposure_code, det.expected,
+                                                           det.components)
             if exr_folder is not None:
                 write_exr(_one_case(frame, j), exr_folder / f"frame_{int(f):05d}.exr")
         done += idx.size

@@ -39,7 +39,7 @@ def frames_dataset(readout, cases, cfg, store: dict[str, list[np.ndarray]],
                    reason: np.ndarray | None = None) -> xr.Dataset:
     """The labelled dataset of a run.
 
-    ``readout``: the run's :class:`~sunsim.experiments.frames.Readout`; ``cases``: its
+    ``readout``: the kind's :class:`~sunsim.sensors.readout.FrameReadout`; ``cases``: its
     :class:`~sunsim.experiments.frames_sources.FrameCases`; ``cfg``: its ``FramesConfig``;
     ``store``: ``{"dn", "saturated"}`` → per detector (frame, repeat, pixels); ``expected``: per
     detector (frame, pixels) noise-free DN; ``lit`` (frame, repeat, detector); ``exposure`` (ms)
@@ -101,7 +101,7 @@ def frames_dataset(readout, cases, cfg, store: dict[str, list[np.ndarray]],
               "detector": readout.labels, "xyz": ["x", "y", "z"], "axis": ["col", "row"],
               "component": list(COMPONENTS)}
     for i, label in enumerate(readout.labels):
-        dims = _pixel_dims(readout, i, label)
+        dims = readout.pixel_dims(i)
         for dim, size in zip(dims, readout.pixel_shape(i), strict=True):
             coords.setdefault(dim, list("ABCD") if dim == "element" else np.arange(size))
         full = readout.full_scale_dn(i)
@@ -128,7 +128,7 @@ def frames_dataset(readout, cases, cfg, store: dict[str, list[np.ndarray]],
         "seed_convention": "render of frames [i, j) of group g: SeedSequence([seed, 1, g, i]); "
                            "noise of frame i: SeedSequence([seed, 2, i]), detector d: "
                            "SeedSequence([that, d])",
-        "dn_definition": _dn_definition(desc.kind),
+        "dn_definition": readout.dn_definition,
         "repeat_definition": "noise realisations over one render: the rendered power is the "
                              "same in every repeat",
         "scene_toml": dumps(desc),
@@ -149,22 +149,6 @@ COORD_NAMES = {"frame": "frame index (one direction or mission step and sensor)"
                "repeat": "noise realisation index", "detector": "detector label",
                "xyz": "sensor-frame axis", "axis": "image axis (col ~ x, row ~ y)",
                "component": "light component", "element": "quadrant photodiode element"}
-
-
-def _pixel_dims(readout, i: int, label: str) -> tuple[str, ...]:
-    shape = readout.pixel_shape(i)
-    if readout.desc.kind == "qpd":
-        return ("element",)
-    return (f"pixel_{label}",) if len(shape) == 1 else (f"row_{label}", f"col_{label}")
-
-
-def _dn_definition(kind: str) -> str:
-    if kind == "qpd":
-        return ("photodiode elements A-D (docs/horyu4.md): photocurrent over the integration "
-                "time, shot, TIA thermal, read and ADC noise; full scale = the whole spot on one "
-                "element at normal incidence (sunsim.electronics.photodiode)")
-    return ("per pixel: Poisson(P T QE lambda/hc (1 + PRNU) + I_dark T), full well, DSNU, read "
-            "noise, gain, offset, rounding, ADC clip (docs/physics.md section 8)")
 
 
 def write_frames(ds: xr.Dataset, path: str | Path) -> Path:

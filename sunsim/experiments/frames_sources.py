@@ -101,20 +101,9 @@ def grid_axis_deg(desc: SensorDescription, step_deg: float) -> np.ndarray:
     """Symmetric axis ``−n·step … n·step`` (deg) over the design's field of view."""
     if not (step_deg > 0.0 and math.isfinite(step_deg)):
         raise SunsimInputError(f"must be a finite step > 0 deg, got {step_deg:g}", field="--grid")
-    if desc.kind == "aps":
-        from sunsim.physics.sun import SunModel
-        from sunsim.sensors.aps.layout import PinholeLayout
+    from sunsim.sensors.registry import sensor_kind  # the kinds load with their first use
 
-        fov = PinholeLayout.from_scene(desc).default_fov_deg(
-            SunModel.from_scene(desc.sun).angular_radius_rad)
-    elif desc.kind == "qpd":
-        from sunsim.sensors.qpd.geometry import QPDGeometry, qpd_fov_deg
-
-        fov = qpd_fov_deg(QPDGeometry.from_scene(desc))
-    else:
-        from sunsim.sensors.scoring import default_fov_deg
-
-        fov = default_fov_deg(desc)
+    fov = sensor_kind(desc.kind).default_field_deg(desc)
     n = math.floor(min(fov, MAX_ANGLE_DEG) / step_deg + 1e-9)
     if (2 * n + 1) ** 2 > MAX_GRID_FRAMES:  # from the step, before any array exists
         raise SunsimInputError(f"a step of {step_deg:g} deg over ±{min(fov, MAX_ANGLE_DEG):g} "

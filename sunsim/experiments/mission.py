@@ -38,6 +38,7 @@ from sunsim.experiments.mission_geometry import Geometry, mission_geometry, summ
 from sunsim.physics.albedo_map import AlbedoMap, load_albedo_map
 from sunsim.physics.orbit import distance_au
 from sunsim.sensors.reasons import CF_FLAG_ATTRS
+from sunsim.sensors.registry import sensor_kind
 from sunsim.sensors.settings import DerivedSettings, resolve_settings
 
 
@@ -69,7 +70,7 @@ def plan_mission(mission: Mission, base: Path | None = None) -> MissionPlan:
     scenes = [load(resolve(s.scene, base) if s.scene.endswith(".toml") else s.scene)
               for s in mission.sensors]
     for s, desc in zip(mission.sensors, scenes, strict=True):
-        if mission.render.output == "dn" and desc.kind != "dss":
+        if mission.render.output == "dn" and not sensor_kind(desc.kind).mission_frames:
             raise SunsimInputError(f"the flight estimate along a mission supports slit sensors "
                                    f"(kind dss), not '{desc.kind}'; use output = 'power'",
                                    field=f"sensors.{s.name}")

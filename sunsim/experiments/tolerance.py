@@ -32,12 +32,12 @@ from sunsim.experiments import study_store as store
 from sunsim.experiments.accuracy import default_field
 from sunsim.experiments.as_built import AsBuiltRenderer, draw_unit, unit_seed
 from sunsim.experiments.study import PlannedPoint, StudyOptions, run_planned
+from sunsim.sensors.registry import sensor_kind
 from sunsim.sensors.settings import resolve_settings
 
 SCORES = ("three_sigma_deg", "three_sigma_converged_deg", "three_sigma_stat_deg", "rms_deg",
           "max_deg", "usable_fov_deg", "valid_fraction", "mc_rms_deg")
 #: The algorithm (and solver) a kind's yield is judged by, unless one is named.
-DEFAULT_ALGORITHM = {"dss": ("max-pixel", "projected"), "qpd": ("poly7+gap", None)}
 
 
 def evaluate_unit(scene_toml: str, point: dict[str, Any], options: dict[str, Any],
@@ -47,7 +47,6 @@ def evaluate_unit(scene_toml: str, point: dict[str, Any], options: dict[str, Any
 
     from sunsim.sensors.convergence import MonteCarloBudgetWarning
     from sunsim.sensors.scoring import AccuracyConfig
-    from sunsim.transport.render import Renderer
 
     desc = loads(scene_toml)
     index = int(point["unit"])
@@ -67,22 +66,13 @@ def evaluate_unit(scene_toml: str, point: dict[str, Any], options: dict[str, Any
                          algorithms=tuple(options["algorithms"]) if options.get("algorithms")
                          else None, seed=unit_seed(int(options.get("seed", 0)), index) % 2**31,
                          allow_beyond_geometry=True)
+    # Geometric optics for every unit: wave optics cannot model a tilted array, and the
+    # units must share one physics (transport/wave.py).
+    cfg = cfg.model_copy(update={"optics": "geometric"})
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", MonteCarloBudgetWarning)  # recorded in the attrs
-        if unit.desc.kind == "dss":
-            from sunsim.sensors.dss.accuracy import run_dss_accuracy
-
-            # Geometric optics for every unit: wave optics cannot model a tilted array, and
-            # the units must share one physics (transport/wave.py).
-            acc = run_dss_accuracy(unit.desc, cfg, renderer=AsBuiltRenderer(
-                Renderer(unit.desc, optics="geometric"), unit))
-        elif unit.desc.kind == "qpd":
-            from sunsim.sensors.qpd.accuracy import run_qpd_accuracy
-
-            acc = run_qpd_accuracy(unit.desc, cfg, wrap=lambda r: AsBuiltRenderer(r, unit))
-        else:
-            raise SunsimInputError(f"no tolerance run for kind '{unit.desc.kind}'",
-                                   field="kind")
+        acc = sensor_kind(unit.desc.kind).run_accuracy(
+            unit.desc, cfg, wrap=lambda renderer: AsBuiltRenderer(renderer, unit))
     data = {k: acc[k] for k in SCORES if k in acc}
     if "reason" in acc:
         data["most_common_reason"] = most_common_reason(acc["reason"])
@@ -124,7 +114,6 @@ def _attrs(desc: SensorDescription, options: StudyOptions, n: int) -> dict[str, 
 
 def check_field(desc: SensorDescription, field_deg: float | None) -> None:
     """A requested field past the nominal design's geometric field is refused up front."""
-    from sunsim.sensors.registry import sensor_kind
     from sunsim.sensors.scoring import AccuracyConfig, resolve_field
 
     if field_deg is not None:
@@ -173,7 +162,7 @@ def run_tolerance(desc: SensorDescription, n_units: int, output: str | Path,
 def unit_scores(ds: xr.Dataset, algorithm: str | None = None, solver: str | None = None,
                 score: str = "three_sigma_deg") -> tuple[np.ndarray, str]:
     """Per-unit values of ``score`` for one algorithm (and solver); its label."""
-    alg, sol = DEFAULT_ALGORITHM.get(ds.attrs.get("kind", "dss"), (None, None))
+    alg, sol = sensor_kind(ds.attrs.get("kind", "dss")).judged
     alg, sol = algorithm or alg, solver or sol
     v = ds[score]
     if "algorithm" in v.dims:

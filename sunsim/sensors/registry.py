@@ -1,13 +1,16 @@
-"""The registry of sensor kinds: one entry per kind, filled by the kinds themselves.
+"""The sensor-kind interface, and the registry the kinds fill themselves.
 
-A kind is one folder under :mod:`sunsim.sensors`; its module subclasses :class:`SensorKind` with
-``kind="<name>"`` (the scene's ``kind`` field), which registers it. :data:`KIND_MODULES` names
-the module of each kind so that the registry imports a kind only when it is asked for: adding a
-kind is its folder plus one line here.
+A kind is one folder under :mod:`sunsim.sensors`; its ``kind.py`` subclasses :class:`SensorKind`
+with ``kind="<name>"`` (the scene's ``kind`` field), which registers it. :data:`KIND_MODULES`
+names each kind's module so that the registry imports a kind only when it is asked for: adding a
+kind is its folder plus one line there. Nothing outside a kind's folder branches on the kind's
+name; it asks the kind (CI checks ``experiments/`` and ``cli/`` for such branches).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
 from importlib import import_module
 from typing import TYPE_CHECKING, ClassVar
 
@@ -16,35 +19,97 @@ from sunsim.sensors.scoring import default_fov_deg
 from sunsim.sensors.settings import DerivedSettings, neutral_settings
 
 if TYPE_CHECKING:
-    from sunsim.description.model import SensorDescription
+    import xarray as xr
 
+    from sunsim.description.model import SensorDescription
+    from sunsim.sensors.readout import FrameReadout
+    from sunsim.sensors.scoring import AccuracyConfig, Progress
+
+#: The module of each kind: its folder's ``kind.py``.
 KIND_MODULES = {
-    "dss": "sunsim.sensors.dss.accuracy",
-    "qpd": "sunsim.sensors.qpd.accuracy",
-    "aps": "sunsim.sensors.aps.accuracy",
+    "dss": "sunsim.sensors.dss.kind",
+    "qpd": "sunsim.sensors.qpd.kind",
+    "aps": "sunsim.sensors.aps.kind",
 }
+
+#: A renderer → renderer wrapper: the one way a run is handed an as-built or instrumented
+#: renderer (:mod:`sunsim.experiments.as_built`).
+RendererWrap = Callable[[object], object]
+
+
+@dataclass(frozen=True)
+class AccuracyPlan:
+    """What an accuracy run renders: sun directions, renders (a direction rendered once per
+    repeat counts ``repeats`` times) and sun rays in all."""
+
+    directions: int
+    renders: int
+    rays: int
 
 
 class SensorKind:
-    """A sensor kind: its accuracy workflow (and, per kind, its layout and algorithms).
+    """A sensor kind: everything the experiments and the command line ask of one.
 
-    Subclasses set ``run_accuracy(desc, cfg, *, progress) -> xarray.Dataset`` and may override
-    the hooks below, each documented here once:
+    Subclasses register with ``class MySensor(SensorKind, kind="name")`` and set the hooks
+    below as static methods (or class attributes). Each is documented here once.
 
-    - ``geometric_field_deg(desc) -> float``: the widest square field (deg) the design's
-      geometry reaches; a requested field beyond it is refused (docs/accuracy.md §5). Default:
-      the opening's centre projects onto the detector.
-    - ``derive_settings(desc, optics="auto") -> DerivedSettings``: the firmware settings the
-      scene's ``[electronics]`` leaves None, derived from the nominal design (below).
+    .. list-table::
+       :header-rows: 1
+
+       * - hook
+         - what it answers
+         - default
+       * - ``run_accuracy(desc, cfg, *, progress=None, wrap=None) -> xr.Dataset``
+         - the calibrate → test → score workflow (docs/accuracy.md §1); ``wrap`` turns the
+           run's renderer into an as-built unit's (tolerance runs)
+         - required
+       * - ``plan(desc, cfg) -> AccuracyPlan``
+         - the directions, renders and rays a run makes (``--dry-run``)
+         - required
+       * - ``check_algorithms(names)``
+         - refuse, before any work, a name that is neither an algorithm of the kind nor a
+           loadable plug-in (SunsimInputError)
+         - required
+       * - ``default_field_deg(desc) -> float``
+         - the field (deg) a run tests by default before any render: a frames grid spans it
+         - the geometric field
+       * - ``geometric_field_deg(desc) -> float``
+         - the widest square field (deg) the geometry reaches; a requested field beyond it is
+           refused (docs/accuracy.md §5)
+         - the opening's centre projects onto the detector
+       * - ``derive_settings(desc, optics="auto") -> DerivedSettings``
+         - the firmware settings the scene's ``[electronics]`` leaves None, from the nominal
+           design (docs/hardware.md §1.7); values the scene sets are kept
+         - derives nothing
+       * - ``readout(desc) -> FrameReadout``
+         - the power → DN readout of ``sunsim frames``, with the kind's reason codes
+           (docs/accuracy.md §6)
+         - required
+       * - ``builtins``
+         - the names of the kind's built-in algorithms (a tolerance run scores all of them)
+         - required
+       * - ``judged``
+         - (algorithm, solver or None) a tolerance run and a budget judge by default
+         - required
+       * - ``study_extras``
+         - a study point adds the boresight signal, stray fraction and albedo error
+         - False
+       * - ``mission_frames``
+         - a mission may digitise this kind's frames (``[render] output = "dn"``)
+         - False
+       * - ``budget``
+         - ``sunsim budget`` can split this kind's 3σ into its terms from noise-free frames
+           (and ``sunsim export-model`` builds its sensor model the same way)
+         - False
     """
 
     registry: ClassVar[dict[str, type[SensorKind]]] = {}
     name: ClassVar[str]
-
-    @staticmethod
-    def geometric_field_deg(desc: SensorDescription) -> float:
-        """Half-angle (deg) of the widest square field the geometry reaches."""
-        return default_fov_deg(desc)
+    judged: ClassVar[tuple[str, str | None]]
+    builtins: ClassVar[tuple[str, ...]]
+    study_extras: ClassVar[bool] = False
+    mission_frames: ClassVar[bool] = False
+    budget: ClassVar[bool] = False
 
     def __init_subclass__(cls, *, kind: str, **kwargs: object) -> None:
         super().__init_subclass__(**kwargs)
@@ -52,16 +117,33 @@ class SensorKind:
         SensorKind.registry[kind] = cls
 
     @staticmethod
-    def derive_settings(desc: SensorDescription, optics: str = "auto") -> DerivedSettings:
-        """The firmware settings of nominal design ``desc`` that its ``[electronics]`` leaves
-        None (``max_exposure_code``, ``illumination_threshold``, ``sun_band_max_width_px``),
-        derived by the kind; values the scene sets are kept and listed as explicit.
+    def run_accuracy(desc: SensorDescription, cfg: AccuracyConfig, *,
+                     progress: Progress | None = None,
+                     wrap: RendererWrap | None = None) -> xr.Dataset:
+        raise NotImplementedError
 
-        ``optics``: the direct-light model of any render the derivation makes. This default
-        derives nothing (no field, the scene's values unchanged): the electronics model's
-        neutral fallbacks then apply (:mod:`sunsim.electronics.line_array`). A kind overrides
-        it with a static method of the same signature (:mod:`sunsim.sensors.dss.settings`).
-        """
+    @staticmethod
+    def plan(desc: SensorDescription, cfg: AccuracyConfig) -> AccuracyPlan:
+        raise NotImplementedError
+
+    @staticmethod
+    def check_algorithms(names: tuple[str, ...]) -> None:
+        raise NotImplementedError
+
+    @staticmethod
+    def readout(desc: SensorDescription) -> FrameReadout:
+        raise NotImplementedError
+
+    @classmethod
+    def default_field_deg(cls, desc: SensorDescription) -> float:
+        return cls.geometric_field_deg(desc)
+
+    @staticmethod
+    def geometric_field_deg(desc: SensorDescription) -> float:
+        return default_fov_deg(desc)
+
+    @staticmethod
+    def derive_settings(desc: SensorDescription, optics: str = "auto") -> DerivedSettings:
         return neutral_settings(desc)
 
 
@@ -73,3 +155,14 @@ def sensor_kind(kind: str) -> type[SensorKind]:
                                    field=kind)
         import_module(KIND_MODULES[kind])
     return SensorKind.registry[kind]
+
+
+def checked_algorithms(kind: str, names: tuple[str, ...] | None, flag: str = "--algorithm"
+                       ) -> None:
+    """The kind's check of ``names``, its one-line error naming ``flag``."""
+    if not names:
+        return
+    try:
+        sensor_kind(kind).check_algorithms(tuple(names))
+    except SunsimInputError as exc:
+        raise SunsimInputError(exc.reason, field=flag) from None

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import importlib.metadata
 import math
+from collections.abc import Callable
 
 import numpy as np
 import xarray as xr
@@ -43,13 +44,13 @@ from sunsim.sensors.dss.crb import crb_variance
 from sunsim.sensors.dss.solve import angle_between
 from sunsim.sensors.plugins import ENTRY_POINT_GROUP, load_plugin, run_plugin
 from sunsim.sensors.reasons import CF_FLAG_ATTRS, with_refusals
-from sunsim.sensors.registry import SensorKind
 from sunsim.sensors.scoring import (
     DARK_SUN,
     AccuracyConfig,
     Progress,
     ScoreField,
     curve_radii_deg,
+    default_fov_deg,
     field_radius_deg,
     meets_requirement,
     resolve_field,
@@ -148,7 +149,8 @@ def calibrate(layout: PinholeLayout, suns: np.ndarray, est: SpotEstimate
 
 # ---------------------------------------------------------------------- the workflow
 def run_aps_accuracy(desc: SensorDescription, cfg: AccuracyConfig | None = None, *,
-                     progress: Progress | None = None) -> xr.Dataset:
+                     progress: Progress | None = None,
+                     wrap: Callable[[object], object] | None = None) -> xr.Dataset:
     """Calibrate → test → score every spot algorithm; the labelled dataset.
 
     Dimensions as the DSS dataset's: ``algorithm``, ``solver`` (one: ``pinhole``), ``repeat``,
@@ -160,12 +162,14 @@ def run_aps_accuracy(desc: SensorDescription, cfg: AccuracyConfig | None = None,
     layout = PinholeLayout.from_scene(desc)
     k_det = next(i for i, d in enumerate(desc.detector) if d.label == layout.label)
     rho = SunModel.from_scene(desc.sun).angular_radius_rad
-    field = resolve_field(cfg, PinholeImageSensor.geometric_field_deg(desc),
+    field = resolve_field(cfg, default_fov_deg(desc),
                           layout.default_fov_deg(rho))
     fov = field.tested_deg
     cal_deg = sweep_angles_deg(fov, cfg.step_deg)
     zeros = np.zeros_like(cal_deg)
     renderer = Renderer(desc, optics=cfg.optics)
+    if wrap is not None:  # an as-built unit's renderer (tolerance runs)
+        renderer = wrap(renderer)
     model = ElectronicsModel.from_scene(desc, k_det)
 
     def go(suns: np.ndarray, k: int, name: str):
@@ -307,10 +311,3 @@ def aps_attrs(desc: SensorDescription, cfg: AccuracyConfig, fov: float,
                        "well, ADC); rest of the frame: Gaussian row/column sums of its pixels",
         "scene_toml": dumps(desc),
     }
-
-
-class PinholeImageSensor(SensorKind, kind="aps"):
-    """Pinhole sun sensor over a 2-D CMOS image sensor."""
-
-    run_accuracy = staticmethod(run_aps_accuracy)
-

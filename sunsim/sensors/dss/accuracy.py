@@ -43,11 +43,9 @@ from sunsim.sensors.dss.calibration import fit_calibration
 from sunsim.sensors.dss.crb import crb_variance
 from sunsim.sensors.dss.field import geometric_field_deg
 from sunsim.sensors.dss.reasons import profile_reasons
-from sunsim.sensors.dss.settings import derive_settings
 from sunsim.sensors.dss.solve import angle_between, solve_coupled, solve_projected
 from sunsim.sensors.plugins import load_plugin, run_plugin
 from sunsim.sensors.reasons import CF_FLAG_ATTRS, Reason, combine
-from sunsim.sensors.registry import SensorKind
 from sunsim.sensors.scoring import (
     DARK_SUN,
     AccuracyConfig,
@@ -245,13 +243,14 @@ def efficiency_median(positions: np.ndarray, crb_std: np.ndarray) -> float:
 
 # ---------------------------------------------------------------------- the workflow
 def run_dss_accuracy(desc: SensorDescription, cfg: AccuracyConfig, *,
-                     progress: Progress | None = None, renderer: object | None = None
-                     ) -> xr.Dataset:
+                     progress: Progress | None = None,
+                     wrap: Callable[[object], object] | None = None) -> xr.Dataset:
     """The whole calibrate → test → score workflow of a slit sensor; the labelled dataset.
 
     Dimensions: ``algorithm``, ``solver``, ``repeat``, ``case`` (test directions, the dark frame
     excluded), ``cal_point`` (sweep angles), ``array`` (alpha, beta), ``xyz`` and ``field``
-    (the radii of the 3σ-against-field curve). Angles in deg, band positions in px.
+    (the radii of the 3σ-against-field curve). Angles in deg, band positions in px. ``wrap``:
+    renderer → renderer (an as-built unit's, :mod:`sunsim.experiments.as_built`).
     """
     names = list(cfg.algorithms or ALGORITHMS)
     for name in names:
@@ -262,8 +261,9 @@ def run_dss_accuracy(desc: SensorDescription, cfg: AccuracyConfig, *,
     fov = field.tested_deg
     cal_deg = sweep_angles_deg(fov, cfg.step_deg)
     zeros = np.zeros_like(cal_deg)
-    # an as-built unit passes its own renderer (tolerance runs)
-    renderer = renderer or Renderer(desc, optics=cfg.optics)
+    renderer = Renderer(desc, optics=cfg.optics)
+    if wrap is not None:  # an as-built unit's renderer (tolerance runs)
+        renderer = wrap(renderer)
     t_a, t_b = test_directions_deg(cfg, fov)
     rays, budget = convergence.line_array_budget(
         renderer, desc, cfg.rays if "rays" in cfg.model_fields_set else None, fov,
@@ -384,13 +384,3 @@ def attrs(desc: SensorDescription, cfg: AccuracyConfig, fov: float) -> dict:
         "coupled_convention": COUPLED_CONVENTION, "projected_convention": PROJECTED_CONVENTION,
         "scene_toml": dumps(desc),
     }
-
-
-
-
-class SlitSensor(SensorKind, kind="dss"):
-    """Slit digital sun sensor over two linear arrays (α and β)."""
-
-    run_accuracy = staticmethod(run_dss_accuracy)
-    geometric_field_deg = staticmethod(geometric_field_deg)
-    derive_settings = staticmethod(derive_settings)

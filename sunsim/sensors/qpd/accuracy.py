@@ -61,13 +61,13 @@ from sunsim.sensors.qpd.geometry import (
 from sunsim.sensors.qpd.readout import Readout, Response, element_response, render_readout
 from sunsim.sensors.qpd.reasons import element_reasons
 from sunsim.sensors.reasons import CF_FLAG_ATTRS, with_refusals
-from sunsim.sensors.registry import SensorKind
 from sunsim.sensors.scoring import (
     DARK_SUN,
     AccuracyConfig,
     Progress,
     ScoreField,
     curve_radii_deg,
+    default_fov_deg,
     field_radius_deg,
     meets_requirement,
     resolve_field,
@@ -240,7 +240,7 @@ def run_qpd_accuracy(desc: SensorDescription, cfg: AccuracyConfig | None = None,
     qm = qpd_method(method)
     methods = select_methods(cfg.algorithms)
     geom = QPDGeometry.from_scene(desc)
-    field = resolve_field(cfg, QuadrantSensor.geometric_field_deg(desc),
+    field = resolve_field(cfg, default_fov_deg(desc),
                           fov_by_definition_deg(geom, qm.fov))
     fov = field.tested_deg
     cal_deg, incl = cal_angles_deg(fov, cfg.step_deg), inclinations_deg(qm, fov)
@@ -348,9 +348,3 @@ def qpd_attrs(desc: SensorDescription, cfg: AccuracyConfig, fov: float, geom: QP
                        "calibration readouts averaged over repeats",
         "solver": SOLVER, "scene_toml": dumps(desc),
     }
-
-
-class QuadrantSensor(SensorKind, kind="qpd"):
-    """Pinhole fine sun sensor over a quadrant photodiode."""
-
-    run_accuracy = staticmethod(run_qpd_accuracy)
