@@ -142,6 +142,33 @@ def sensor_rows(ds: xr.Dataset) -> list[dict]:
     return rows
 
 
+#: Field radii (deg) of the mission summary's 3σ-against-field table.
+FIELD_RADII_DEG = (10.0, 20.0, 30.0, 40.0, 50.0, 60.0)
+
+
+def field_rows(ds: xr.Dataset) -> list[list[str]]:
+    """Per sensor, the 3σ (deg) over the steps whose true Sun lies in the square field
+    max(|α|, |β|) ≤ r (reported, in the field, no eclipse), with the step count; '–' where no
+    such step is valid (docs/accuracy.md §5)."""
+    from sunsim.sensors.scoring import field_radius_deg, three_sigma_curve
+
+    if "error_deg" not in ds:
+        return []
+    out = []
+    sunlit = np.asarray(ds["shadow"].values) == 0
+    for name in ds["sensor"].values:
+        sel = ds.sel(sensor=name)
+        seen = np.asarray(sel["sun_in_fov"].values, bool) & sunlit
+        radius = field_radius_deg(sel["alpha_true_deg"].values, sel["beta_true_deg"].values)
+        err = np.where(seen, np.asarray(sel["error_deg"].values), np.nan)[seen]
+        three, _ = three_sigma_curve(err[None, :], radius[seen], np.array(FIELD_RADII_DEG))
+        counts = [int(np.sum(np.isfinite(err) & (radius[seen] <= r + 1e-9)))
+                  for r in FIELD_RADII_DEG]
+        out.append([str(name), *("–" if not np.isfinite(t) else f"{t:.3g} ({c})"
+                                 for t, c in zip(three, counts, strict=True))])
+    return out
+
+
 def _reason_text(codes: np.ndarray) -> str:
     """'too dim 12 %': the most common reason code of ``codes`` and its share; '–' if none."""
     from sunsim.sensors.reasons import NAMES, most_common
@@ -188,6 +215,14 @@ def write_summary(ds: xr.Dataset, path: str | Path, plots: list[Path] | None = N
                   "steps with the Sun in the field and out of umbra, the commonest reason code "
                   "(variable "
                   "`reason`, docs/accuracy.md §6) and its share of those steps.", ""]
+    if field := field_rows(ds):
+        lines += ["3σ (deg) against the field: over the steps with the Sun in the square field "
+                  "max(|α|, |β|) ≤ r of the sensor, reported and not eclipsed (the number of "
+                  "such steps in brackets):", "",
+                  "| sensor | " + " | ".join(f"±{r:g}°" for r in FIELD_RADII_DEG) + " |",
+                  "|" + "---|" * (len(FIELD_RADII_DEG) + 1)]
+        lines += ["| " + " | ".join(row) + " |" for row in field]
+        lines.append("")
     lines += _albedo_noise_lines(ds)
     for p in plots or []:
         lines.append(f"![{p.stem}]({Path(p).parent.name}/{p.name})")
