@@ -16,8 +16,12 @@ from typing import Annotated
 import typer
 
 from sunsim.errors import SunsimInputError
+from sunsim.sensors.scoring import AccuracyConfig
 
 DEMO_SCENE = "suparco-dss"
+#: The flags' defaults, read from the one model that defines them (AccuracyConfig); the
+#: settings module holds no Mitsuba, so start-up stays light.
+DEFAULTS = {name: f.default for name, f in AccuracyConfig.model_fields.items()}
 #: Renderer throughput per CPU core (rays/s): 1.86 M rays/s on 2 cores, benchmarks/RESULTS.md.
 RAYS_PER_CORE_S = 0.93e6
 #: Start-up, kernel compiles and per-batch overhead (s): a rough allowance for --dry-run.
@@ -256,20 +260,24 @@ def _check_rays(rays: int) -> None:
 
 def accuracy_command(
     scene: Annotated[str, typer.Argument(help="Preset name or scene TOML file.")],
-    rays: Annotated[int, typer.Option(metavar="N", help="Sun rays per direction.")] = 20_000,
-    step: Annotated[float, typer.Option(metavar="DEG",
-                                        help="Calibration sweep step (deg).")] = 1.0,
+    rays: Annotated[int, typer.Option(metavar="N", help="Sun rays per direction.")]
+    = DEFAULTS["rays"],
+    step: Annotated[float, typer.Option(metavar="DEG", help="Calibration sweep step (deg).")]
+    = DEFAULTS["step_deg"],
     fov: Annotated[float | None, typer.Option(
         metavar="DEG", help="FOV half-width (deg); default: the design's geometric FOV (DSS) "
                             "or 95 % of the fine region (QPD).")] = None,
-    repeats: Annotated[int, typer.Option(metavar="N", help="Noisy frames per direction.")] = 3,
+    repeats: Annotated[int, typer.Option(metavar="N", help="Noisy frames per direction.")]
+    = DEFAULTS["repeats"],
     grid: Annotated[int, typer.Option(metavar="N",
-                                      help="Test directions per axis (grid × grid).")] = 11,
+                                      help="Test directions per axis (grid × grid).")]
+    = DEFAULTS["grid"],
     algorithm: Annotated[list[str] | None, typer.Option(
         "--algorithm", metavar="NAME",
         help="Algorithm or plug-in 'pkg.mod:func' (repeatable); default all.")] = None,
     seed: Annotated[int, typer.Option(
-        metavar="N", help="Master random seed: every ray and noise seed derives from it.")] = 0,
+        metavar="N", help="Master random seed: every ray and noise seed derives from it.")]
+    = DEFAULTS["seed"],
     output: Annotated[Path | None, typer.Option(
         "-o", "--output", metavar="DIR",
         help="Output folder (default renders/accuracy/<scene>/).")] = None,
@@ -280,7 +288,7 @@ def accuracy_command(
     optics: Annotated[str, typer.Option(
         metavar="auto|wave|geometric",
         help="Direct sunlight: auto (wave optics where the Fresnel number calls for it), wave, "
-             "or geometric (the ray tracer).")] = "auto",
+             "or geometric (the ray tracer).")] = DEFAULTS["optics"],
     requirement_fov: Annotated[float | None, typer.Option(
         "--requirement-fov", metavar="DEG",
         help="Required field half-angle (deg, max(|α|, |β|) ≤ DEG): the scores are taken over "
@@ -296,7 +304,7 @@ def accuracy_command(
     solver: Annotated[str, typer.Option(
         metavar="projected|coupled|both",
         help="Slit sensors: the projected solve (the design prediction), the documents' "
-             "coupled solve, or both.")] = "projected",
+             "coupled solve, or both.")] = DEFAULTS["solver"],
     set_: Annotated[list[str] | None, typer.Option(
         "--set", metavar="PATH=VALUE",
         help="Change a scene field before the run (repeatable), e.g. --set mask.height=3 "
@@ -312,7 +320,8 @@ def accuracy_command(
 
 
 def demo_command(
-    rays: Annotated[int, typer.Option(metavar="N", help="Sun rays per direction.")] = 20_000,
+    rays: Annotated[int, typer.Option(metavar="N", help="Sun rays per direction.")]
+    = DEFAULTS["rays"],
     output: Annotated[Path | None, typer.Option("-o", "--output", metavar="DIR",
                                                 help="Output folder.")] = None,
     dry_run: Annotated[bool, typer.Option(
@@ -322,8 +331,9 @@ def demo_command(
 ) -> None:
     """Accuracy of the SUPARCO DSS with modest ray counts (a few minutes on 2 cores)."""
     _check_rays(rays)
-    run_and_report(DEMO_SCENE, rays=rays, step=1.0, fov=None, repeats=3, grid=11,
-                   algorithms=None, seed=0, output=output, dry_run=dry_run)
+    run_and_report(DEMO_SCENE, rays=rays, step=DEFAULTS["step_deg"], fov=None,
+                   repeats=DEFAULTS["repeats"], grid=DEFAULTS["grid"], algorithms=None,
+                   seed=DEFAULTS["seed"], output=output, dry_run=dry_run)
 
 
 def register(app: typer.Typer) -> None:

@@ -4,12 +4,16 @@ one-line input error at load time rather than a failure in the middle of a rende
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import trimesh
+if TYPE_CHECKING:
+    import trimesh
 
 
 def read_cad_file(path: str | Path, solid: bool) -> trimesh.Trimesh:
     """Read a user mesh; ``ValueError`` with a one-line reason if it is unusable."""
+    import trimesh  # 1.7 s of imports: only a scene with [[cad]] parts pays them
+
     path = Path(path)
     if not path.is_file():
         raise ValueError(f"no such file '{path}'")
