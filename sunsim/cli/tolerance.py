@@ -48,7 +48,6 @@ def tolerance_command(
     per-unit 3σ with the drawn values, the distribution, the yield against the requirement
     and a sensitivity ranking. A rerun reuses the units already on disk (same scene,
     tolerances, settings and seed)."""
-    import math
 
     import numpy as np
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
@@ -103,12 +102,14 @@ def tolerance_command(
                                   reference_deg=ref, algorithm=algorithm)
     values, label = unit_scores(ds, algorithm)
     done = values[np.isfinite(values)]
-    console.print(f"{label}: 3σ median {float(np.median(done)):.3g}°, "
-                  f"yield {yield_fraction(values, requirement):.0%} at ≤ {requirement:g}°; "
-                  f"{ref:g}° is the {percentile_of(values, ref):.0f}th percentile of "
-                  f"{done.size} units, each scored over the field "
-                  f"±{float(ds.attrs.get('score_field_deg', math.nan)):.1f}°")
-    summary = write_summary(ds, output.with_suffix(".md"), plots, files=[output],
+    line = (f"{label}: 3σ median {float(np.median(done)):.3g}°, "
+            f"yield {yield_fraction(values, requirement):.0%} at ≤ {requirement:g}°; "
+            f"{ref:g}° is the {percentile_of(values, ref):.0f}th percentile of "
+            f"{done.size} units, each scored over "
+            + (f"the field ±{float(ds.attrs['score_field_deg']):.1f}°"
+               if "score_field_deg" in ds.attrs else "its kind's default field"))
+    console.print(line)
+    summary = write_summary(ds, output.with_suffix(".md"), plots, files=[output], notes=[line],
                             title=f"{desc.name}: tolerance Monte Carlo ({done.size} units)")
     console.print(f"wrote {output}, {len(plots)} plots in {output.with_suffix('.plots')} and "
                   f"{summary}")

@@ -19,6 +19,7 @@ from sunsim.constants import EARTH_RADIUS_KM
 from sunsim.description.base import NonNegativeMM, PositiveMM, StrictModel, Vec2, Vec3
 from sunsim.description.cad import read_cad_file
 from sunsim.description.electronics import Electronics
+from sunsim.description.kinds import SENSOR_KINDS
 from sunsim.description.materials import LIBRARY, Material
 from sunsim.description.tolerances import Tolerances
 from sunsim.frame import projected_sun_vector
@@ -299,7 +300,7 @@ class SensorDescription(StrictModel):
     """A whole sensor and its environment."""
 
     name: str = "sensor"
-    kind: Literal["dss", "qpd", "aps"] = "dss"
+    kind: Literal[SENSOR_KINDS] = "dss"
     description: str = ""
     sun: Sun = Sun()
     earth: Earth | None = None

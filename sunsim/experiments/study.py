@@ -12,6 +12,7 @@ rebuilt from the point files by the next run.
 from __future__ import annotations
 
 import json
+import math
 import os
 import traceback
 from collections.abc import Callable
@@ -102,7 +103,8 @@ def score_field_deg(desc: SensorDescription, points: list[dict[str, Any]],
     if options.fov_deg is not None:
         return options.fov_deg
     kind = sensor_kind(desc.kind)
-    return round(min(kind.geometric_field_deg(apply_updates(desc, p)) for p in points), 2)
+    narrowest = min(kind.geometric_field_deg(apply_updates(desc, p)) for p in points)
+    return math.floor(narrowest * 100.0) / 100.0  # rounded down: the narrowest still covers it
 
 
 def check_spec(desc: SensorDescription, spec: StudySpec) -> None:
@@ -174,7 +176,6 @@ def _study_attrs(desc: SensorDescription, spec: StudySpec, options: StudyOptions
         "points_total": total, "settings": json.dumps(settings, sort_keys=True),
         **({"score_field_deg": options.requirement_fov_deg}
            if options.requirement_fov_deg is not None else {}),
-        "versions": json.dumps(store.versions(), sort_keys=True),
         "study_key": store.key_of({"scene": desc.model_dump(mode="json"),
                                    "settings": settings, "versions": store.versions()}),
     }

@@ -3,8 +3,9 @@
 A kind is one folder under :mod:`sunsim.sensors`; its ``kind.py`` subclasses :class:`SensorKind`
 with ``kind="<name>"`` (the scene's ``kind`` field), which registers it. :data:`KIND_MODULES`
 names each kind's module so that the registry imports a kind only when it is asked for: adding a
-kind is its folder plus one line there. Nothing outside a kind's folder branches on the kind's
-name; it asks the kind (CI checks ``experiments/`` and ``cli/`` for such branches).
+kind is its folder plus its name in :data:`sunsim.description.kinds.SENSOR_KINDS`. Nothing
+outside a kind's folder branches on the kind's name; it asks the kind (CI checks
+``experiments/``, ``cli/`` and ``plots/`` for such branches).
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from dataclasses import dataclass
 from importlib import import_module
 from typing import TYPE_CHECKING, ClassVar
 
+from sunsim.description.kinds import SENSOR_KINDS
 from sunsim.errors import SunsimInputError
 from sunsim.sensors.scoring import default_fov_deg
 from sunsim.sensors.settings import DerivedSettings, neutral_settings
@@ -25,12 +27,8 @@ if TYPE_CHECKING:
     from sunsim.sensors.readout import FrameReadout
     from sunsim.sensors.scoring import AccuracyConfig, Progress
 
-#: The module of each kind: its folder's ``kind.py``.
-KIND_MODULES = {
-    "dss": "sunsim.sensors.dss.kind",
-    "qpd": "sunsim.sensors.qpd.kind",
-    "aps": "sunsim.sensors.aps.kind",
-}
+#: The module of each kind: its folder's ``kind.py`` (the kinds: sunsim/description/kinds.py).
+KIND_MODULES = {kind: f"sunsim.sensors.{kind}.kind" for kind in SENSOR_KINDS}
 
 #: A renderer → renderer wrapper: the one way a run is handed an as-built or instrumented
 #: renderer (:mod:`sunsim.experiments.as_built`).

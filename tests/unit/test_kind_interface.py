@@ -14,8 +14,13 @@ from sunsim.sensors.registry import KIND_MODULES, SensorKind, checked_algorithms
 
 ROOT = Path(__file__).resolve().parents[2] / "sunsim"
 #: A comparison of a kind with a kind's name: what a new kind would have to learn.
-KIND_BRANCH = re.compile(r"""\bkind\s*(==|!=)\s*["'](%s)["']""" % "|".join(KIND_MODULES))
-PRESET = {"dss": "suparco-dss", "qpd": "horyu4-qpd-d1.5-h3.15", "aps": "aps-pinhole"}
+KINDS = "|".join(KIND_MODULES)
+KIND_BRANCH = re.compile(rf"""\bkind\s*(==|!=)\s*["']({KINDS})["']""")
+
+
+def first_preset(kind: str):
+    """The first built-in preset of ``kind``: every kind ships one."""
+    return next(d for d in map(presets.load, presets.names()) if d.kind == kind)
 
 
 def test_no_kind_branches_outside_the_kinds():
@@ -31,7 +36,7 @@ def test_every_kind_answers_every_hook(kind):
     for hook in ("run_accuracy", "plan", "check_algorithms", "readout"):
         assert getattr(cls, hook) is not getattr(SensorKind, hook), hook
     assert cls.judged[0] in cls.builtins
-    desc = presets.load(PRESET[kind])
+    desc = first_preset(kind)
     assert 0.0 < cls.default_field_deg(desc) <= cls.geometric_field_deg(desc) + 1e-9
     readout = cls.readout(desc)
     assert all(readout.full_scale_dn(i) > 0 for i in range(len(desc.detector)))

@@ -10,9 +10,17 @@ from sunsim.errors import SunsimInputError
 _QPD = [f"horyu4-qpd-d{d}-h{h}" for d in ("1.0", "1.5") for h in ("1.73", "3.15", "6.76")]
 
 
+#: The first presets listed, in this order; every other ``*.toml`` here follows, sorted.
+_FIRST = ["suparco-dss", "chum-dss", *_QPD, "aps-pinhole"]
+#: The template of the ``horyu4-qpd-*`` presets (itself the d = 1.5 mm, h = 3.15 mm one).
+_TEMPLATE = "horyu4-qpd"
+
+
 def names() -> list[str]:
-    """All preset names, in a stable order."""
-    return ["suparco-dss", "chum-dss", *_QPD, "aps-pinhole"]
+    """All preset names, in a stable order: a new ``NAME.toml`` in this folder is a preset."""
+    files = sorted(p.name.removesuffix(".toml") for p in resources.files(__package__).iterdir()
+                   if p.name.endswith(".toml"))
+    return _FIRST + [n for n in files if n not in _FIRST and n != _TEMPLATE]
 
 
 _MARKED = re.compile(r"^(?P<key>\w+) = [^#\n]*?(?P<rest>\s+# @(?P<marker>[A-Z]+)@.*)$",

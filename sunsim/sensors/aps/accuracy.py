@@ -23,6 +23,7 @@ return (x, y) in the window's pixel coordinates (``position_px``) or a sun vecto
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.metadata
 import math
 from collections.abc import Callable
@@ -30,6 +31,7 @@ from collections.abc import Callable
 import numpy as np
 import xarray as xr
 
+from sunsim.cf import DEGREE
 from sunsim.description.model import SensorDescription
 from sunsim.electronics.line_array import ElectronicsModel
 from sunsim.errors import SunsimInputError
@@ -40,7 +42,7 @@ from sunsim.sensors.aps.calibration import PinholeCalibration, fit_pinhole
 from sunsim.sensors.aps.layout import PinholeLayout
 from sunsim.sensors.aps.readout import SpotFrames, expected_window_e, read_out
 from sunsim.sensors.aps.reasons import spot_reasons
-from sunsim.sensors.dss.crb import crb_variance
+from sunsim.sensors.dss.crb import CRB_EFFICIENCY_DEFINITION, crb_variance
 from sunsim.sensors.dss.solve import angle_between
 from sunsim.sensors.plugins import ENTRY_POINT_GROUP, load_plugin, run_plugin
 from sunsim.sensors.reasons import CF_FLAG_ATTRS, with_refusals
@@ -164,6 +166,11 @@ def run_aps_accuracy(desc: SensorDescription, cfg: AccuracyConfig | None = None,
     rho = SunModel.from_scene(desc.sun).angular_radius_rad
     field = resolve_field(cfg, default_fov_deg(desc),
                           layout.default_fov_deg(rho))
+    if cfg.fov_deg is None and cfg.requirement_fov_deg is None:
+        # The layout's default field is a limit, not a request: the sweep and the grid stop
+        # at its last step, short of the edge where the spot meets the grid's border.
+        step_edge = math.floor(field.tested_deg / cfg.step_deg + 1e-9) * cfg.step_deg
+        field = dataclasses.replace(field, tested_deg=step_edge, score_deg=step_edge)
     fov = field.tested_deg
     cal_deg = sweep_angles_deg(fov, cfg.step_deg)
     zeros = np.zeros_like(cal_deg)
@@ -251,7 +258,7 @@ def _add_reasons(ds: xr.Dataset, cfg: AccuracyConfig, field: ScoreField, reason:
         **CF_FLAG_ATTRS, "long_name": "the checks alone, before any algorithm (an algorithm "
                                       "may still return an angle where they fail)"})
     ds = ds.assign_coords(field=("field", radii))
-    ds["three_sigma_field_deg"] = (("algorithm", "solver", "field"), curve[0], {"units": "deg"})
+    ds["three_sigma_field_deg"] = (("algorithm", "solver", "field"), curve[0], {"units": DEGREE})
     ds["valid_fraction_field"] = (("algorithm", "solver", "field"), curve[1], {"units": "1"})
     if (met := meets_requirement(ds["three_sigma_deg"].values, cfg)) is not None:
         ds["meets_requirement"] = (("algorithm", "solver"), met)
@@ -262,20 +269,20 @@ def _add_reasons(ds: xr.Dataset, cfg: AccuracyConfig, field: ScoreField, reason:
 def _dataset(desc, cfg, fov, layout, names, cal_deg, suns, t_a, t_b, var, stats, pos, cal_pos,
              cal_fit, crb, eff, dark_valid, saturated) -> xr.Dataset:
     dims4 = ("algorithm", "solver", "repeat", "case")
-    data = {k: (dims4, v, {"units": "deg"}) for k, v in var.items()}
+    data = {k: (dims4, v, {"units": DEGREE}) for k, v in var.items()}
     data.update({k: (("algorithm", "solver"), v) for k, v in stats.items()})
-    for k, (key, unit) in enumerate((("focal_mm", "mm"), ("principal_x_px", "px"),
-                                     ("principal_y_px", "px"), ("rotation_deg", "deg"),
-                                     ("cal_rms_px", "px"), ("cal_points", ""))):
+    for k, (key, unit) in enumerate((("focal_mm", "mm"), ("principal_x_px", "1"),
+                                     ("principal_y_px", "1"), ("rotation_deg", DEGREE),
+                                     ("cal_rms_px", "1"), ("cal_points", "1"))):
         data[key] = (("algorithm", "solver"), cal_fit[..., k], {"units": unit})
     data.update(
-        position_px=(("algorithm", "axis", "repeat", "case"), pos, {"units": "px"}),
+        position_px=(("algorithm", "axis", "repeat", "case"), pos, {"units": "1"}),
         valid=(("algorithm", "axis", "repeat", "case"), np.isfinite(pos)),
         cal_position_px=(("algorithm", "sweep", "axis", "repeat", "cal_point"), cal_pos,
-                         {"units": "px"}),
+                         {"units": "1"}),
         spot_true_px=(("axis", "case"), np.moveaxis(layout.nominal_spot_px(suns), -1, 0),
-                      {"units": "px"}),
-        crb_std_px=(("axis", "case"), crb, {"units": "px"}),
+                      {"units": "1"}),
+        crb_std_px=(("axis", "case"), crb, {"units": "1"}),
         crb_efficiency=(("algorithm", "axis"), eff),
         dark_reported_valid=(("algorithm", "solver"), dark_valid),
         saturated=(("repeat", "case"), saturated),
@@ -285,7 +292,7 @@ def _dataset(desc, cfg, fov, layout, names, cal_deg, suns, t_a, t_b, var, stats,
               "sweep": ["alpha", "beta"], "repeat": np.arange(cfg.repeats),
               "case": np.arange(suns.shape[0]), "xyz": ["x", "y", "z"],
               "alpha_true_deg": ("case", t_a), "beta_true_deg": ("case", t_b),
-              "cal_angle_deg": ("cal_point", cal_deg)}
+              "cal_point": np.arange(len(cal_deg)), "cal_angle_deg": ("cal_point", cal_deg)}
     return xr.Dataset(data, coords=coords, attrs=aps_attrs(desc, cfg, fov, layout))
 
 
@@ -304,7 +311,7 @@ def aps_attrs(desc: SensorDescription, cfg: AccuracyConfig, fov: float,
         "three_sigma_definition": "3 x RMS of the angle error; p9973_deg is the 99.73 percentile",
         "usable_fov_definition": "largest r with every case of max(|alpha|,|beta|) <= r valid in "
                                  "all repeats and error < threshold_deg",
-        "crb_efficiency_definition": "median over cases of CRB / var over noise repeats",
+        "crb_efficiency_definition": CRB_EFFICIENCY_DEFINITION,
         "calibration": "q = q0 + R(-psi)(-f u), u = (s_x/s_z, s_y/s_z), linear least squares "
                        "over both bench sweeps and every repeat, one 5-sigma clipping pass",
         "noise_model": "window pixels: full electronics (shot, dark, read, PRNU, DSNU, full "

@@ -38,10 +38,12 @@ def test_console_block_is_what_the_command_prints(where, command, expected, tmp_
                                                   monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     monkeypatch.setenv("COLUMNS", "200")
+    code = 0
     try:
         main(shlex.split(command)[1:])
     except SystemExit as exc:
-        assert exc.code in (0, None)
+        code = exc.code
+    assert code in (0, None)
     # progress bars (rich draws them with ━) are live output, not the printed result
     printed = [line for line in capsys.readouterr().out.splitlines() if "━" not in line]
     assert words(printed) == words(expected), f"{where}: update the block of `{command}`"

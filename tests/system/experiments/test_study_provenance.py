@@ -73,7 +73,10 @@ def test_other_settings_are_recomputed_and_the_reuse_is_reported(tmp_path, clust
     notes = []
 
     def run(rays, heights):
-        spec = StudySpec({"mask.height": heights}, StudyOptions(rays=rays))
+        # A stated field: without one, the study's field follows its narrowest point, and
+        # adding h = 5.0 would change it and so every point's settings.
+        spec = StudySpec({"mask.height": heights},
+                         StudyOptions(rays=rays, requirement_fov_deg=30.0))
         return run_study(desc, spec, out, scheduler=cluster, evaluate=settings_echo,
                          notice=notes.append)
 

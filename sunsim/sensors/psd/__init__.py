@@ -1,0 +1,1 @@
+"""The 2-D position-sensitive-detector (PSD) fine sun sensor (docs/psd.md)."""
