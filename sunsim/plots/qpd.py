@@ -15,7 +15,8 @@ import numpy as np
 import xarray as xr
 
 from sunsim.atomic import atomic_figure, atomic_write
-from sunsim.plots.accuracy import plot_error_map, plot_error_vs_angle
+from sunsim.plots.accuracy import describe_accuracy, plot_error_map, plot_error_vs_angle
+from sunsim.plots.field import plot_three_sigma_vs_field
 
 ERROR_KEYS = ("error_deg", "error_alpha_deg", "error_beta_deg")
 
@@ -62,12 +63,16 @@ def plot_calibration(ds: xr.Dataset, path: Path) -> Path:
 def write_qpd_outputs(ds: xr.Dataset, folder: str | Path) -> list[Path]:
     """Write ``accuracy.nc`` and the plots into ``folder``; returns the paths."""
     folder = Path(folder)
+    ds = describe_accuracy(ds)
     view = dss_view(ds)
     solver = str(ds.attrs["solver"])
-    return [atomic_write(folder / "accuracy.nc", ds.to_netcdf),
-            plot_error_vs_angle(view, folder / "error_vs_angle.png", solver=solver),
-            plot_error_map(view, folder / "error_map.png", solver=solver),
-            plot_calibration(ds, folder / "calibration.png")]
+    out = [atomic_write(folder / "accuracy.nc", ds.to_netcdf),
+           plot_error_vs_angle(view, folder / "error_vs_angle.png", solver=solver),
+           plot_error_map(view, folder / "error_map.png", solver=solver),
+           plot_calibration(ds, folder / "calibration.png")]
+    if "three_sigma_field_deg" in ds:
+        out.append(plot_three_sigma_vs_field(ds, folder / "three_sigma_vs_field.png"))
+    return out
 
 
 # ---------------------------------------------------------------------- the two configurations
