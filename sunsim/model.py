@@ -245,11 +245,14 @@ class SensorModel:
 
 def write_model(path: str | Path, model_vars: dict, coords: dict, attrs: dict) -> Path:
     """Write a model file from plain arrays (the exporter and synthetic test models share it):
-    ``model_vars`` maps a name to (dims, values, attrs); CF ``Conventions`` is added."""
+    ``model_vars`` maps a name to (dims, values, attrs); the global attributes of
+    :func:`sunsim.cf.global_attrs` are added."""
     import xarray as xr
 
     ds = xr.Dataset({k: (d, v, a) for k, (d, v, a) in model_vars.items()}, coords=coords)
-    ds.attrs.update({"Conventions": "CF-1.10", "sunsim_model_version": MODEL_VERSION, **attrs})
+    from sunsim import cf
+
+    ds.attrs.update({**cf.global_attrs(), "sunsim_model_version": MODEL_VERSION, **attrs})
     path = Path(path)
     ds.to_netcdf(path)
     return path

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import xarray as xr
 
+from sunsim import cf
 from sunsim.description.model import SensorDescription
 from sunsim.errors import SunsimInputError
 from sunsim.experiments import budget_frames as frames
@@ -127,15 +128,15 @@ class Budget:
     def to_dataset(self) -> xr.Dataset:
         """One scalar variable per term (``long_name``, ``units``, ``method``); the totals, the
         rule, the settings and the scene TOML as attributes."""
-        data = {f"{t.name}_deg": ((), t.three_sigma_deg,
-                                  {"long_name": f"{t.label} (3 sigma)", "units": "deg",
-                                   "method": t.method, "in_total": int(t.in_total)})
+        data = {f"{t.name}_deg": ((), t.three_sigma_deg, cf.variable_attrs(
+                    f"{t.label} (3 sigma)", cf.DEGREE, method=t.method, in_total=int(t.in_total)))
                 for t in self.terms}
-        data["total_deg"] = ((), self.total_deg, {"long_name": "total (3 sigma)", "units": "deg",
-                                                  "method": self.rule})
-        data["worst_deg"] = ((), self.worst_deg, {"long_name": "worst total (3 sigma)",
-                                                  "units": "deg", "method": self.rule})
-        attrs = {"scene": self.scene, "total_deg": self.total_deg, "worst_deg": self.worst_deg,
+        data["total_deg"] = ((), self.total_deg, cf.variable_attrs(
+            "total (3 sigma)", cf.DEGREE, method=self.rule))
+        data["worst_deg"] = ((), self.worst_deg, cf.variable_attrs(
+            "worst total (3 sigma)", cf.DEGREE, method=self.rule))
+        attrs = {**cf.global_attrs(title=f"sunsim error budget of {self.scene}"),
+                 "scene": self.scene, "total_deg": self.total_deg, "worst_deg": self.worst_deg,
                  "rule": self.rule, "settings": json.dumps(self.settings, sort_keys=True),
                  "accuracy_three_sigma_deg": self.accuracy_three_sigma_deg,
                  "scene_toml": self.scene_toml,

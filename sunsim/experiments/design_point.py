@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
+from sunsim import cf
 from sunsim.description.model import SensorDescription
 from sunsim.experiments.accuracy import run_accuracy
 from sunsim.frame import sun_vector_deg
@@ -77,7 +78,8 @@ def design_point_dataset(desc: SensorDescription, options: dict[str, Any]) -> xr
         "most_common_reason": (("algorithm",), np.array(
             [_most_common_code(proj["reason"].sel(algorithm=a).values)
              for a in acc["algorithm"].values], dtype=np.int8), CF_FLAG_ATTRS),
-        "covers_requirement": ((), np.int8(covered)),
+        "covers_requirement": ((), np.int8(covered), cf.boolean_flag(
+            "the tested field covers the required field")),
         "tested_field_deg": ((), float(acc.attrs["tested_field_deg"])),
         "geometric_field_deg": ((), float(acc.attrs["geometric_field_deg"])),
     }

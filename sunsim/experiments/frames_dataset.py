@@ -9,9 +9,10 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from sunsim import cf
 from sunsim.atomic import atomic_write
+from sunsim.cf import BOOLEAN_FLAG as FLAG
 from sunsim.description.model import SensorDescription
-from sunsim.experiments.mission_dataset import FLAG
 from sunsim.frame import projected_angles
 from sunsim.sensors.reasons import CF_FLAG_ATTRS
 from sunsim.transport.frame import COMPONENTS
@@ -47,9 +48,7 @@ def frames_dataset(readout, cases, cfg, store: dict[str, list[np.ndarray]],
     the direct-light model per rendered detector; ``reason`` (frame, repeat, detector): the
     kind's reason codes (:mod:`sunsim.sensors.reasons`), omitted if None.
     """
-    import sunsim
     from sunsim.description.loading import dumps
-    from sunsim.transport.frame import versions
 
     desc = readout.desc
     a, b = (np.degrees(v) for v in projected_angles(cases.suns))
@@ -66,8 +65,8 @@ def frames_dataset(readout, cases, cfg, store: dict[str, list[np.ndarray]],
         "beta_true": (fr, b, {"units": "degree", "long_name": "true projected angle beta "
                                                              "(tan beta = s_y/s_z)"}),
         "centre_true_px": (("frame", "detector", "axis"), px, {
-            "units": "pixel", "long_name": "expected band or spot centre (col, row), pixel "
-                                           "index, pixel i centred at i"}),
+            "units": "1", "long_name": "expected band or spot centre (col, row), in pixels "
+                                       "(pixel index, pixel i centred at i)"}),
         "centre_true_mm": (("frame", "detector", "axis"), mm, {
             "units": "mm", "long_name": "expected band or spot centre (x, y), detector-local"}),
         "exposure_ms": (("frame", "detector"), exposure, {
@@ -106,17 +105,18 @@ def frames_dataset(readout, cases, cfg, store: dict[str, list[np.ndarray]],
             coords.setdefault(dim, list("ABCD") if dim == "element" else np.arange(size))
         full = readout.full_scale_dn(i)
         data[f"dn_{label}"] = (("frame", "repeat", *dims), store["dn"][i], {
-            "units": "1", "long_name": f"digital number of {label} (noise included)",
+            "units": cf.COUNT, "long_name": f"digital number of {label} (noise included)",
             "valid_max": full})
         data[f"saturated_{label}"] = (("frame", "repeat", *dims), store["saturated"][i], {
             "long_name": f"{label} pixel saturated (full well or ADC full scale {full} DN)",
             **FLAG})
         if cfg.expected:
             data[f"expected_dn_{label}"] = (("frame", *dims), expected[i], {
-                "units": "1", "long_name": f"noise-free expected DN of {label} (unrounded)"})
+                "units": cf.COUNT, "long_name": f"noise-free expected DN of {label} "
+                                                "(unrounded)"})
     attrs = {
-        "Conventions": "CF-1.10", "title": f"sunsim synthetic frames of {desc.name}",
-        "source": f"sunsim {sunsim.__version__}", "scene": desc.name, "kind": desc.kind,
+        **cf.global_attrs(title=f"sunsim synthetic frames of {desc.name}"),
+        "scene": desc.name, "kind": desc.kind,
         "frames_source": cases.attrs.get("source", ""), "frames": cases.n,
         "rays": cfg.rays, "albedo_rays": cfg.albedo_rays, "seed": cfg.seed,
         "repeats": cfg.repeats, "max_depth": cfg.max_depth, "optics": cfg.optics,
@@ -124,7 +124,7 @@ def frames_dataset(readout, cases, cfg, store: dict[str, list[np.ndarray]],
                                            optics, strict=False))),
         "exposure": ("fixed exposure_ms" if cfg.exposure_ms is not None
                      else "as the scene's electronics say"),
-        "settings_json": cfg.model_dump_json(), "versions": json.dumps(versions()),
+        "settings_json": cfg.model_dump_json(),
         "seed_convention": "render of frames [i, j) of group g: SeedSequence([seed, 1, g, i]); "
                            "noise of frame i: SeedSequence([seed, 2, i]), detector d: "
                            "SeedSequence([that, d])",
@@ -137,11 +137,13 @@ def frames_dataset(readout, cases, cfg, store: dict[str, list[np.ndarray]],
     ds = xr.Dataset(data, coords=coords, attrs=attrs)
     for name, text in COORD_NAMES.items():
         if name in ds.coords:
-            ds[name].attrs.update(long_name=text, units="1")
+            ds[name].attrs.update(long_name=text)
+            if ds[name].dtype.kind in "biuf":  # an index; labels have no units
+                ds[name].attrs.update(units="1")
     for name in ds.coords:
         if str(name).startswith(("pixel_", "row_", "col_")):
-            ds[name].attrs.update(long_name=f"{str(name).split('_')[0]} index of detector "
-                                            f"{str(name).split('_', 1)[1]}", units="pixel")
+            ds[name].attrs.update(long_name=f"{str(name).split('_')[0]} index (pixel) of "
+                                            f"detector {str(name).split('_', 1)[1]}", units="1")
     return ds
 
 

@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from sunsim import cf
 from sunsim.atomic import atomic_write
 from sunsim.description.loading import dumps, load
 from sunsim.description.mission import Mission, resolve
@@ -177,10 +178,14 @@ def run_block(plan: MissionPlan, cals: list[dict | None], sl: slice) -> xr.Datas
                 values[:, k, j] = out[f"{name}:{label}"]
             if m.render.keep_frames:
                 dn = out[f"dn:{label}"]
-                ds[f"dn_{s.name}_{label}"] = (("time", f"row_{s.name}_{label}",
-                                               f"col_{s.name}_{label}"), dn, {
-                    "units": "1", "long_name": f"digital frame of sensor {s.name}, array "
-                                               f"{label} (DN, noise included)"})
+                rows_, cols_ = f"row_{s.name}_{label}", f"col_{s.name}_{label}"
+                ds[f"dn_{s.name}_{label}"] = (("time", rows_, cols_), dn, {
+                    "units": cf.COUNT, "long_name": f"digital frame of sensor {s.name}, array "
+                                                    f"{label} (DN, noise included)"})
+                for dim, size in ((rows_, dn.shape[1]), (cols_, dn.shape[2])):
+                    ds.coords[dim] = (dim, np.arange(size), cf.variable_attrs(
+                        f"{dim.split('_')[0]} index (pixel) of sensor {s.name}, array {label}",
+                        "1"))
     ds["power"] = (("time", "sensor", "component"), power,
                    {"units": "W", "long_name": "power on all detectors by component"})
     ds["albedo_mc_rel_error"] = (("time", "sensor"), albedo_rel, {
@@ -221,10 +226,13 @@ def _estimate_variables(ds, sun_est, valid, est, per_array, g: Geometry, sl: sli
              "estimated projected angle beta"}
     for k, text in names.items():
         ds[f"{k}_deg"] = (v2, est[k], {"units": "degree", "long_name": text})
-    units = {"exposure_ms": "ms", "peak_dn": "1", "saturated": "1"}
-    for k, a in per_array.items():
-        ds[k] = (("time", "sensor", "array"), a, {"units": units[k],
-                                                  "long_name": f"{k.replace('_', ' ')} per array"})
+    dims = ("time", "sensor", "array")
+    ds["exposure_ms"] = (dims, per_array["exposure_ms"], cf.variable_attrs(
+        "exposure (integration) time per array", "ms"))
+    ds["peak_dn"] = (dims, per_array["peak_dn"], cf.variable_attrs(
+        "largest digital number of the frame per array (noise included)", cf.COUNT))
+    ds["saturated"] = (dims, np.nan_to_num(per_array["saturated"]).astype(np.int8),
+                       cf.boolean_flag("some pixel of the array's frame saturated"))
 
 
 # ---------------------------------------------------------------------- the run
@@ -326,13 +334,10 @@ def assemble(plan: MissionPlan, parts: Path, n_blocks: int) -> xr.Dataset:
 
 
 def dataset_attrs(plan: MissionPlan) -> dict:
-    import sunsim
-
     m = plan.mission
     figures = summary_figures(plan.geometry)
     return {
-        "Conventions": "CF-1.10", "title": f"sunsim mission {m.name}",
-        "source": f"sunsim {sunsim.__version__}", "mission": m.name,
+        **cf.global_attrs(title=f"sunsim mission {m.name}"), "mission": m.name,
         "settings_key": plan.key, "epoch": plan.geometry.epoch.isoformat(),
         "frames": "inertial GCRS; Earth-fixed ITRS; sensor frames per docs/conventions.md",
         "quaternion_convention": "scalar first (w, x, y, z), body to GCRS",

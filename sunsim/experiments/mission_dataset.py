@@ -6,14 +6,20 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
+from sunsim.cf import BOOLEAN_FLAG
 from sunsim.experiments import mission_frames as mf
 from sunsim.experiments.mission_geometry import Geometry
 from sunsim.physics.attitude import as_quaternion
 from sunsim.physics.eclipse import SHADOW_MEANINGS, shadow_state
 from sunsim.physics.orbit import beta_angle_rad, distance_au
 
-#: CF attributes of an int8 yes/no variable.
-FLAG = {"flag_values": np.array([0, 1], np.int8), "flag_meanings": "false true"}
+#: CF attributes of an int8 yes/no variable (:data:`sunsim.cf.BOOLEAN_FLAG`).
+FLAG = BOOLEAN_FLAG
+#: long_name of each coordinate of a mission dataset.
+COORDINATES = {"time": "time of the mission step (UTC)", "sensor": "mission sensor name",
+               "xyz": "Cartesian axis", "wxyz": "quaternion component (scalar first)",
+               "component": "light component (direct, Earth albedo, stray)",
+               "array": "linear array of the sensor (alpha along X, beta along Y)"}
 
 
 def geometry_dataset(g: Geometry, sensor_names: list[str], sl: slice) -> xr.Dataset:
@@ -81,4 +87,7 @@ def geometry_dataset(g: Geometry, sensor_names: list[str], sl: slice) -> xr.Data
     coords = {"time": times, "sensor": list(sensor_names),
               "xyz": ["x", "y", "z"], "wxyz": ["w", "x", "y", "z"],
               "component": ["direct", "albedo", "stray"], "array": ["alpha", "beta"]}
-    return xr.Dataset(data, coords=coords)
+    ds = xr.Dataset(data, coords=coords)
+    for name, text in COORDINATES.items():
+        ds[name].attrs["long_name"] = text
+    return ds

@@ -9,12 +9,12 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
+from sunsim import cf
 from sunsim.description.loading import dumps
 from sunsim.description.model import SensorDescription
-from sunsim.experiments import study_store as store
 from sunsim.experiments.optimize import SearchResult, TrialRecord
 from sunsim.experiments.optimize_spec import PENALTY_DEG
-from sunsim.experiments.study_metadata import coordinate_names
+from sunsim.experiments.study_metadata import coordinate_names, field_units
 
 
 def _rows(records: list[TrialRecord], dim: str, names: dict[str, str]) -> dict[str, Any]:
@@ -22,15 +22,16 @@ def _rows(records: list[TrialRecord], dim: str, names: dict[str, str]) -> dict[s
     pre, post = ("", "") if dim == "trial" else (f"{dim}_", f"_{dim}")
     for path, name in names.items():
         data[name + post] = ((dim,), np.array([float(t.values.get(path, np.nan)) for t in records]),
-                      {"long_name": path, "units": "scene units (mm for lengths)"})
+                      cf.variable_attrs(path, field_units(path) or "1",
+                                        f"scene field {path}, as drawn"))
     data[f"{pre}objective_deg"] = ((dim,), np.array([t.objective_deg for t in records]), {
         "long_name": "3σ angle error over the score field (min over algorithms); NaN when "
                      "infeasible", "units": "degree"})
     data[f"{pre}objective_error_deg"] = ((dim,), np.array([t.error_deg for t in records]), {
         "long_name": "statistical error of the 3σ: 3σ/sqrt(2·grid²·repeats)", "units": "degree"})
     data[f"{pre}feasible"] = ((dim,), np.array([int(t.feasible) for t in records], np.int8), {
-        "long_name": "covers the score field and meets every constraint", "units": "1",
-        "flag_values": np.array([0, 1], np.int8), "flag_meanings": "infeasible feasible"})
+        **cf.flag_attrs([0, 1], ["infeasible", "feasible"],
+                        "covers the score field and meets every constraint")})
     data[f"{pre}state"] = ((dim,), np.array([t.state for t in records], dtype=str),
                             {"long_name": "Optuna trial state"})
     data[f"{pre}reason"] = ((dim,), np.array([t.reason for t in records], dtype=str),
@@ -47,16 +48,19 @@ def search_dataset(result: SearchResult, desc: SensorDescription) -> xr.Dataset:
     s = result.settings
     names = coordinate_names(list(s.paths))
     data = {**_rows(result.trials, "trial", names), **_rows(result.finals, "final", names)}
-    coords = {"trial": ("trial", [t.number for t in result.trials], {"long_name": "trial number"}),
+    coords = {"trial": ("trial", [t.number for t in result.trials],
+                        cf.variable_attrs("trial number", "1")),
               "final": ("final", [t.number for t in result.finals],
-                        {"long_name": "trial number of the re-evaluated design"})}
+                        cf.variable_attrs("trial number of the re-evaluated design", "1"))}
     if result.importances:
-        coords["parameter"] = ("parameter", list(result.importances))
+        coords["parameter"] = ("parameter", list(result.importances),
+                               {"long_name": "varied scene field (coordinate name)"})
         data["importance"] = (("parameter",), list(result.importances.values()),
                               {"long_name": "PED-ANOVA parameter importance", "units": "1"})
     best = result.best
     attrs = {
-        "title": f"{desc.name}: design search", "scene": desc.name, "scene_toml": dumps(desc),
+        **cf.global_attrs(title=f"{desc.name}: design search"),
+        "scene": desc.name, "scene_toml": dumps(desc),
         "score_field_deg": result.score_field_deg, "study_name": result.study_name,
         "storage": result.storage, "sampler": f"TPE (seed {s.options.seed})",
         "trials_requested": s.trials, "top": s.top,
@@ -68,7 +72,6 @@ def search_dataset(result: SearchResult, desc: SensorDescription) -> xr.Dataset:
         "final_settings": json.dumps(s.final_options().model_dump(mode="json"), sort_keys=True),
         "infeasible_convention": f"infeasible trials are told the penalty {PENALTY_DEG:g}° "
                                  "(objective NaN here, feasible 0) and never chosen as best",
-        "versions": json.dumps(store.versions(), sort_keys=True),
         "importance_note": result.importance_note,
     }
     if best is not None:

@@ -25,6 +25,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 import xarray as xr
 
+from sunsim import cf
 from sunsim.description.model import SensorDescription
 from sunsim.errors import SunsimInputError
 from sunsim.experiments.accuracy import run_accuracy
@@ -33,7 +34,7 @@ from sunsim.model import MODEL_VERSION
 from sunsim.sensors.reasons import CF_FLAG_ATTRS, Reason, most_common
 from sunsim.sensors.scoring import AccuracyConfig, Progress
 
-DEG = "degree"
+DEG = cf.DEGREE
 #: Earth directions of the albedo sensitivity: the nadir's angle from the boresight (deg) and
 #: its azimuth about it (deg, from the α axis). At 500 km the limb then sits 12°, 32°, 52°
 #: and 72° off the boresight, and the Sun on the boresight lights the Earth's near side.
@@ -197,7 +198,7 @@ def model_dataset(desc: SensorDescription, acc: xr.Dataset, settings: ExportSett
         "valid_fraction": (ab, g["valid_fraction"], {
             "long_name": "share of the noisy repeats that returned an angle", "units": "1"}),
         "reason": (ab, g["reason"].astype(np.int8), {
-            **CF_FLAG_ATTRS, "units": "1",
+            **CF_FLAG_ATTRS,
             "comment": "the most common reason of the invalid repeats; 0 where all were valid"}),
     }
     coords = {
@@ -236,9 +237,8 @@ def model_dataset(desc: SensorDescription, acc: xr.Dataset, settings: ExportSett
     options = asdict(settings)
     record = provenance(desc, options, settings.seed)
     ds.attrs.update({
-        "Conventions": "CF-1.10",
-        "title": f"sunsim sensor model of {desc.name}",
-        "source": "sunsim export-model: accuracy workflow (calibrate, test, score) on rendered "
+        **cf.global_attrs(title=f"sunsim sensor model of {desc.name}"),
+        "method": "sunsim export-model: accuracy workflow (calibrate, test, score) on rendered "
                   "frames",
         "sunsim_model_version": MODEL_VERSION,
         "scene": desc.name,
@@ -247,7 +247,6 @@ def model_dataset(desc: SensorDescription, acc: xr.Dataset, settings: ExportSett
         "solver": "projected",
         "settings": json.dumps(options, sort_keys=True),
         "sunsim_provenance_key": key_of(record),
-        "versions": json.dumps(record["versions"], sort_keys=True),
         "scene_toml": str(acc.attrs.get("scene_toml", "")),
         "tested_field_deg": float(acc.attrs.get("tested_field_deg", math.nan)),
         "geometric_field_deg": float(acc.attrs.get("geometric_field_deg", math.nan)),
@@ -255,7 +254,7 @@ def model_dataset(desc: SensorDescription, acc: xr.Dataset, settings: ExportSett
         "albedo_included": int(albedo is not None),
         "stray_light": "the Sun's own stray light is inside the rendered accuracy frames and so "
                        "inside the bias and sigma maps; no separate stray-light term",
-        "history": "directions outside the alpha/beta grid are invalid (clipped), directions "
+        "comment": "directions outside the alpha/beta grid are invalid (clipped), directions "
                    "behind the face invalid (dark); see docs/basilisk.md",
     })
     return ds

@@ -10,8 +10,8 @@ coordinate, and the run's settings as global attributes.
   repeats, seed, rays, …), the Earth the albedo error used, and what each coordinate name
   stands for (:func:`study_attrs`).
 
-Units follow UDUNITS as CF asks: ``degree`` for angles, ``1`` for pure numbers, ``count`` for
-ADC digital numbers (DN).
+The attribute form, the units vocabulary (UDUNITS: ``degree``, ``1``, ``count`` for DN, ...) and
+the global attributes every dataset shares come from :mod:`sunsim.cf`.
 """
 
 from __future__ import annotations
@@ -23,38 +23,38 @@ from typing import Any
 
 import xarray as xr
 
+from sunsim import cf
+from sunsim.cf import DEGREE
 from sunsim.description.base import annotation_alternatives
 from sunsim.errors import SunsimInputError
+from sunsim.sensors.dss.crb import CRB_EFFICIENCY_DEFINITION
 
-CONVENTIONS = "CF-1.10"
+CONVENTIONS = cf.CONVENTIONS
 
 #: long_name, units, definition of each variable of a study dataset.
 VARIABLES: dict[str, tuple[str, str, str]] = {
-    "rms_error_deg": ("RMS angle error", "degree",
+    "rms_error_deg": ("RMS angle error", DEGREE,
                       "root mean square, over the test grid and the noise repeats, of the angle "
                       "between the true and the estimated sun vector (projected solver)"),
-    "three_sigma_deg": ("3σ angle error", "degree", "3 × rms_error_deg"),
-    "max_error_deg": ("largest angle error", "degree",
+    "three_sigma_deg": ("3σ angle error", DEGREE, "3 × rms_error_deg"),
+    "max_error_deg": ("largest angle error", DEGREE,
                       "largest angle error over the valid test frames"),
-    "usable_fov_deg": ("usable FOV half-width", "degree",
+    "usable_fov_deg": ("usable FOV half-width", DEGREE,
                        "largest r such that every test direction with max(|α|, |β|) ≤ r is "
                        "valid in every repeat with an error below threshold_deg; 0: the "
                        "central direction fails"),
-    "rms_axis_error_deg": ("RMS per-axis angle error", "degree",
+    "rms_axis_error_deg": ("RMS per-axis angle error", DEGREE,
                            "RMS of the estimated − true projected angle (α on the alpha axis, "
                            "β on the beta axis) over the test grid and the repeats"),
-    "crb_efficiency": ("CRB efficiency of the band position", "1",
-                       "median over the test directions of CRB² / var(band position) over the "
-                       "noise repeats; 1 = efficient; above 1: a biased or quantisation-locked "
-                       "estimator; NaN with one repeat"),
-    "geometric_fov_deg": ("geometric FOV half-width", "degree",
+    "crb_efficiency": ("CRB efficiency of the band position", "1", CRB_EFFICIENCY_DEFINITION),
+    "geometric_fov_deg": ("geometric FOV half-width", DEGREE,
                           "largest projected sun angle on the axis at which the opening's "
                           "centre still projects onto the pixel grid, tan θ = (x_opening − x)/h "
                           "(closed form, geometric optics)"),
     "fresnel_number": ("Fresnel number of the opening", "1",
                        "N = (w/2)² / (λ h) with w the slit width (or pinhole diameter), h the "
                        "mask height and λ = 700 nm; N ≲ 10: diffraction shapes the band"),
-    "vignetting_cutoff_deg": ("wall vignetting cut-off", "degree",
+    "vignetting_cutoff_deg": ("wall vignetting cut-off", DEGREE,
                               "atan(w / t): the incidence at which the opening's walls (mask "
                               "thickness t) close an opening of width w"),
     "peak_signal_dn": ("peak noise-free signal", "count",
@@ -65,21 +65,36 @@ VARIABLES: dict[str, tuple[str, str, str]] = {
                        "stray power / total power absorbed by the array with the Sun on the "
                        "boresight; stray: sunlight after any reflection or scattering inside "
                        "the sensor"),
-    "albedo_error_deg": ("albedo-induced angle error", "degree",
+    "albedo_error_deg": ("albedo-induced angle error", DEGREE,
                          "RMS over a 5 × 5 grid of sun directions within ±80 % of the FOV of "
                          "the angle between the sun vectors estimated from noise-free frames "
                          "with and without Earth albedo (same exposure, same calibration); the "
                          "Earth is the scene's [earth], else the study's options.earth, else "
                          "default_earth (global attribute)"),
+    "valid_fraction": ("valid frames", "1",
+                       "share of the test frames that returned an angle (projected solver)"),
+    "three_sigma_field_deg": ("3σ angle error against the field radius", DEGREE,
+                              "3 × RMS of the angle error over every test direction with "
+                              "max(|α|, |β|) ≤ field"),
+    "most_common_reason": ("the most common reason a test frame returned no angle", None,
+                           "docs/accuracy.md §6; 0: every frame returned one"),
+    "covers_requirement": ("the tested field covers the required field", None,
+                           "requirement_fov_deg ≤ tested_field_deg"),
+    "meets_requirement": ("3σ requirement met", "1",
+                          "three_sigma_deg ≤ requirement_three_sigma_deg over the required "
+                          "field"),
+    "tested_field_deg": ("tested field half-width", DEGREE,
+                         "half-width of the square field of test directions"),
+    "geometric_field_deg": ("geometric field half-width", DEGREE,
+                            "the design's geometric field (closed form)"),
+    "field": ("field half-angle", DEGREE, "square field max(|α|, |β|) ≤ field"),
     "algorithm": ("band-finding algorithm", "", "the band-centre method (or plug-in) scored"),
     "axis": ("sensor axis", "", "alpha: projected angle atan(s_x/s_z), the array along X; "
                                 "beta: atan(s_y/s_z), the array along Y"),
 }
 
 #: Unit of a scene field by the end of its name, where the model gives none.
-SUFFIX_UNITS = (("_deg", "degree"), ("_mm", "mm"), ("_um", "um"), ("_nm", "nm"),
-                ("_km", "km"), ("_au", "au"), ("_w_m2", "W m-2"), ("_ms", "ms"), ("_s", "s"),
-                ("_c", "degC"), ("_k", "K"), ("_e", "1"), ("_dn", "count"))
+SUFFIX_UNITS = cf.SUFFIX_UNITS
 
 
 def coordinate_name(path: str) -> str:
@@ -111,13 +126,14 @@ def _says_mm(annotation: Any, info: Any = None) -> bool:
 
 def field_units(path: str) -> str:
     """CF units of the scene field at ``path``: ``mm`` for lengths, ``degree`` for ``*_deg``,
-    ``1`` for other numbers, ``""`` for names and flags (or a path the model does not know)."""
+    ``1`` for other numbers, ``""`` for names and flags (or a path the model does not know);
+    ``[*]`` (every element) reads as one element."""
     from pydantic import BaseModel
 
     from sunsim.description.loading import parse_path
     from sunsim.description.model import SensorDescription
 
-    parts = parse_path(path)
+    parts = parse_path(str(path).replace("[*]", "[0]"))  # every element shares one unit
     spec: Any = SensorDescription
     info = None
     for key in parts:
@@ -136,21 +152,17 @@ def field_units(path: str) -> str:
     leaf = next((p for p in reversed(parts) if isinstance(p, str)), "")
     if spec is not None and _says_mm(spec, info):
         return "mm"
-    for suffix, units in SUFFIX_UNITS:
-        if leaf.endswith(suffix):
-            return units
+    if (units := cf.suffix_units(leaf)) is not None:
+        return units
     kinds = {a for a in annotation_alternatives(spec) if isinstance(a, type)}
     if kinds and kinds <= {int, float, type(None)} and kinds & {int, float}:
         return "1"
     return ""
 
 
-def _with(var: xr.DataArray, long_name: str, units: str, definition: str) -> None:
-    var.attrs.setdefault("long_name", long_name)
-    if units:
-        var.attrs.setdefault("units", units)
-    if definition:
-        var.attrs.setdefault("definition", definition)
+def _with(var: xr.DataArray, long_name: str, units: str | None, definition: str) -> None:
+    new = cf.variable_attrs(long_name, None if cf.is_flag(var.attrs) else units, definition)
+    var.attrs.update({k: v for k, v in new.items() if k not in var.attrs})
 
 
 def describe_study(ds: xr.Dataset, fields: dict[str, str]) -> xr.Dataset:
@@ -180,7 +192,7 @@ def study_attrs(desc: Any, vary: list[str], settings: dict[str, Any],
     else:
         earth = "default_earth"
     attrs: dict[str, Any] = {
-        "Conventions": CONVENTIONS,
+        **cf.global_attrs(),
         "title": f"sunsim trade study of {desc.name} over {', '.join(vary)}",
         "scene": desc.name, "scene_toml": dumps(desc),
         "varied": json.dumps(vary), "varied_coordinates": json.dumps(fields),

@@ -23,13 +23,13 @@ import os
 import time
 from collections.abc import Callable, Iterator
 from functools import cache
-from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import xarray as xr
 
+from sunsim import cf
 from sunsim.atomic import atomic_write
 from sunsim.description.files import scene_file_hashes
 from sunsim.description.model import SensorDescription
@@ -45,16 +45,11 @@ MIN_ASSEMBLY_INTERVAL_S = 2.0
 ASSEMBLY_SHARE = 0.1
 
 
-@cache
 def versions() -> dict[str, str]:
-    """The versions of the code that make a point's numbers."""
-    out = {}
-    for package in ("sunsim", "mitsuba", "drjit"):
-        try:
-            out[package] = version(package)
-        except PackageNotFoundError:
-            out[package] = "unknown"
-    return out
+    """The versions of the code that make a point's numbers (sunsim, Mitsuba, Dr.Jit, from
+    :func:`sunsim.cf.versions`): part of every provenance key."""
+    made = cf.versions()
+    return {package: made[package] for package in ("sunsim", "mitsuba", "drjit")}
 
 
 @cache

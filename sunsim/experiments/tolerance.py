@@ -25,6 +25,8 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
+from sunsim import cf
+from sunsim.cf import DEGREE
 from sunsim.description.loading import loads
 from sunsim.description.model import SensorDescription
 from sunsim.errors import SunsimInputError
@@ -34,6 +36,52 @@ from sunsim.experiments.as_built import AsBuiltRenderer, draw_unit, unit_seed
 from sunsim.experiments.study import PlannedPoint, StudyOptions, run_planned
 from sunsim.sensors.registry import sensor_kind
 from sunsim.sensors.settings import resolve_settings
+
+#: long_name, units and definition of the tolerance dataset's variables (the drawn ``tol_*``
+#: values get theirs from :func:`describe_tolerance`).
+VARIABLES: dict[str, tuple[str, str | None, str]] = {
+    "three_sigma_deg": ("3σ angle error of the unit", DEGREE,
+                        "3 × RMS of the angle error over the unit's test (valid frames)"),
+    "three_sigma_converged_deg": ("3σ angle error at infinitely many rays", DEGREE,
+                                  "3·sqrt(rms_deg² − mc_rms_deg²)"),
+    "three_sigma_stat_deg": ("1σ statistical error of three_sigma_converged_deg", DEGREE,
+                             "from the noise repeats and the Monte Carlo error"),
+    "rms_deg": ("RMS angle error of the unit", DEGREE,
+                "root mean square of the angle error over the valid test frames"),
+    "max_deg": ("largest angle error of the unit", DEGREE, "over the valid test frames"),
+    "usable_fov_deg": ("usable FOV half-width of the unit", DEGREE,
+                       "largest r with every direction of max(|α|,|β|) ≤ r valid in every "
+                       "repeat and error < threshold_deg; 0: the central direction fails"),
+    "valid_fraction": ("valid frames", "1", "share of the unit's test frames that returned an "
+                                            "angle"),
+    "mc_rms_deg": ("RMS Monte Carlo angle error", DEGREE,
+                   "the renderer's ray noise in the estimate (delete-one jackknife)"),
+    "most_common_reason": ("the most common reason a test frame returned no angle", None,
+                           "docs/accuracy.md §6"),
+    "unit": ("as-built unit index", "1", "unit i draws from SeedSequence([seed, i, 0x7E])"),
+    "algorithm": ("algorithm", None, "band- or spot-finding method scored"),
+    "solver": ("angle solver", None, "projected: exact inverse; coupled: the documents' solve"),
+}
+
+
+def drawn_attrs(name: str) -> tuple[str, str, str]:
+    """long_name, units and definition of a drawn variable ``tol_<tolerance>[_k]``: the unit
+    from the tolerance's name (``_mm``, ``_deg``, ``_arcmin``, ``_um``; else ``1``)."""
+    base = re.sub(r"(_\d+)+$", "", name[4:])
+    index = name[4 + len(base):].lstrip("_").replace("_", ", ")
+    what = f"drawn deviation {base}" + (f" [{index}]" if index else "")
+    return what, cf.suffix_units(base) or "1", (
+        f"the unit's as-built deviation from the nominal design by tolerance {base} "
+        "(the scene's [tolerances] table)")
+
+
+def describe_tolerance(ds: xr.Dataset) -> xr.Dataset:
+    """``long_name``, ``units`` and ``definition`` on every variable and coordinate of a
+    tolerance dataset (attributes already set are kept)."""
+    table = {**VARIABLES, **{str(n): drawn_attrs(str(n)) for n in ds.data_vars
+                             if str(n).startswith("tol_")}}
+    return cf.describe(ds, table)
+
 
 SCORES = ("three_sigma_deg", "three_sigma_converged_deg", "three_sigma_stat_deg", "rms_deg",
           "max_deg", "usable_fov_deg", "valid_fraction", "mc_rms_deg")
@@ -102,10 +150,10 @@ def most_common_reason(reason: xr.DataArray) -> xr.DataArray:
 def _attrs(desc: SensorDescription, options: StudyOptions, n: int) -> dict[str, Any]:
     settings = options.model_dump(mode="json")
     tol = desc.tolerances.model_dump(mode="json", exclude_none=True)
-    return {"scene": desc.name, "kind": desc.kind, "varied": json.dumps(["unit"]),
-            "points_total": n, "units": n, "settings": json.dumps(settings, sort_keys=True),
+    return {**cf.global_attrs(title=f"sunsim tolerance Monte Carlo of {desc.name}"),
+            "scene": desc.name, "kind": desc.kind, "varied": json.dumps(["unit"]),
+            "points_total": n, "unit_count": n, "settings": json.dumps(settings, sort_keys=True),
             "tolerances": json.dumps(tol, sort_keys=True),
-            "versions": json.dumps(store.versions(), sort_keys=True),
             "study_key": store.key_of({"scene": desc.model_dump(mode="json"),
                                        "settings": settings, "units": n}),
             "three_sigma_definition": "3 x RMS of the angle error over the unit's test",
@@ -149,7 +197,7 @@ def run_tolerance(desc: SensorDescription, n_units: int, output: str | Path,
         planned.append(PlannedPoint({"unit": i}, store.key_of(record), record))
     attrs = {**_attrs(desc, options, n_units), **derived.attrs(),
              **({"score_field_deg": field} if field is not None else {})}
-    assembler = store.Assembler({"unit": list(range(n_units))})
+    assembler = store.Assembler({"unit": list(range(n_units))}, describe=describe_tolerance)
     return run_planned(
         desc, planned, options, Path(output), assembler, attrs,
         reuse_line=lambda reused, _: f"{reused} of {n_units} units on disk; "

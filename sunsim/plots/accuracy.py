@@ -17,49 +17,54 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from sunsim import cf
 from sunsim.atomic import atomic_figure, atomic_write
+from sunsim.cf import DEGREE
 from sunsim.plots.accuracy_table import PREFERRED_SOLVER, SOLVER_TITLES
 from sunsim.plots.field import plot_three_sigma_vs_field
+from sunsim.sensors.dss.crb import CRB_EFFICIENCY_DEFINITION
 
-#: long_name, units and definition of the accuracy datasets' variables (DSS and QPD).
-VARIABLES: dict[str, tuple[str, str, str]] = {
-    "error_deg": ("angle error", "deg", "angle between the true and the estimated sun vector"),
-    "error_alpha_deg": ("α error", "deg", "estimated − true projected angle α"),
-    "error_beta_deg": ("β error", "deg", "estimated − true projected angle β"),
-    "alpha_est_deg": ("estimated α", "deg", "projected angle α = atan(s_x/s_z) of the estimate"),
-    "beta_est_deg": ("estimated β", "deg", "projected angle β = atan(s_y/s_z) of the estimate"),
-    "mean_deg": ("mean angle error", "deg", "mean of error_deg over valid frames"),
-    "rms_deg": ("RMS angle error", "deg", "root mean square of error_deg over valid frames"),
-    "three_sigma_deg": ("3σ angle error", "deg", "3 × rms_deg"),
-    "p9973_deg": ("99.73 percentile angle error", "deg", "99.73 percentile of error_deg"),
-    "max_deg": ("max angle error", "deg", "largest error_deg over valid frames"),
+#: long_name, units and definition of the accuracy datasets' variables (DSS, QPD and APS);
+#: the units from the vocabulary of :mod:`sunsim.cf`.
+VARIABLES: dict[str, tuple[str, str | None, str]] = {
+    "error_deg": ("angle error", DEGREE, "angle between the true and the estimated sun vector"),
+    "error_alpha_deg": ("α error", DEGREE, "estimated − true projected angle α"),
+    "error_beta_deg": ("β error", DEGREE, "estimated − true projected angle β"),
+    "alpha_est_deg": ("estimated α", DEGREE, "projected angle α = atan(s_x/s_z) of the estimate"),
+    "beta_est_deg": ("estimated β", DEGREE, "projected angle β = atan(s_y/s_z) of the estimate"),
+    "mean_deg": ("mean angle error", DEGREE, "mean of error_deg over valid frames"),
+    "rms_deg": ("RMS angle error", DEGREE, "root mean square of error_deg over valid frames"),
+    "three_sigma_deg": ("3σ angle error", DEGREE, "3 × rms_deg"),
+    "p9973_deg": ("99.73 percentile angle error", DEGREE, "99.73 percentile of error_deg"),
+    "max_deg": ("max angle error", DEGREE, "largest error_deg over valid frames"),
     "valid_fraction": ("valid frames", "1", "share of test frames that returned an angle"),
     "usable_fraction": ("usable directions", "1",
                         "share of directions valid in every repeat with error < threshold_deg"),
-    "usable_fov_deg": ("usable FOV half-width", "deg",
+    "usable_fov_deg": ("usable FOV half-width", DEGREE,
                        "largest r with every direction of max(|α|,|β|) ≤ r valid in every "
                        "repeat and error < threshold_deg; 0: the central direction fails"),
-    "p0_px": ("calibrated centre pixel p0", "px", "band position at angle = offset"),
-    "k_px": ("calibrated scale k", "px", "band law p = p0 + k·tan(angle − offset); k ≈ −h/pitch"),
-    "offset_deg": ("calibrated angle offset", "deg", "offset of the band law"),
-    "cal_rms_px": ("calibration fit residual", "px", "RMS residual of the band-law fit"),
-    "position_px": ("estimated band position", "px", "per array and noise repeat; NaN invalid"),
+    "p0_px": ("calibrated centre pixel p0, in pixels", "1", "band position at angle = offset"),
+    "k_px": ("calibrated scale k, in pixels", "1",
+             "band law p = p0 + k·tan(angle − offset); k ≈ −h/pitch"),
+    "offset_deg": ("calibrated angle offset", DEGREE, "offset of the band law"),
+    "cal_rms_px": ("calibration fit residual, in pixels", "1", "RMS residual of the band-law fit"),
+    "position_px": ("estimated band position, in pixels", "1",
+                    "per array and noise repeat; NaN invalid"),
     "valid": ("valid estimate", "1", "the algorithm returned a position (or angle)"),
-    "cal_position_px": ("band position on the calibration sweep", "px", "NaN invalid"),
-    "crb_std_px": ("Cramér–Rao bound of the band position", "px",
+    "cal_position_px": ("band position on the calibration sweep, in pixels", "1", "NaN invalid"),
+    "crb_std_px": ("Cramér–Rao bound of the band position, in pixels", "1",
                    "1σ, shot + read + quantisation noise of the noise-free expected frame"),
-    "crb_efficiency": ("CRB efficiency", "1", "median over directions of CRB² / var(position) "
-                       "over the noise repeats; > 1: a biased or quantisation-locked estimator"),
+    "crb_efficiency": ("CRB efficiency of the band position", "1", CRB_EFFICIENCY_DEFINITION),
     "dark_reported_valid": ("dark frame gave an angle", "1",
                             "Sun 30° below the horizon: false is the pass result"),
     "sun_true": ("true sun vector", "1", "unit vector in the sensor frame"),
-    "three_sigma_field_deg": ("3σ angle error against the field radius", "deg",
+    "three_sigma_field_deg": ("3σ angle error against the field radius", DEGREE,
                               "3 × RMS of error_deg over every direction with max(|α|,|β|) ≤ "
                               "field"),
     "valid_fraction_field": ("valid frames against the field radius", "1",
                              "share of the frames with max(|α|,|β|) ≤ field that returned an "
                              "angle"),
-    "field": ("field half-angle", "deg", "square field max(|α|, |β|) ≤ field"),
+    "field": ("field half-angle", DEGREE, "square field max(|α|, |β|) ≤ field"),
     "meets_requirement": ("3σ requirement met", "1",
                           "three_sigma_deg ≤ requirement_three_sigma_deg"),
     "spot_est_mm": ("estimated spot centre", "mm", "x ↔ α, y ↔ β on the detector plane"),
@@ -71,29 +76,55 @@ VARIABLES: dict[str, tuple[str, str, str]] = {
     "cal_spot_mm": ("calibration spot centre", "mm", "true spot centre on the sweep"),
     "k_G": ("gap-correction constant k_G", "1", "constant-U criterion"),
     "u_cv": ("spread of the summed signal U", "1", "coefficient of variation, raw and corrected"),
-    "alpha_true_deg": ("true α", "deg", "projected angle of the test direction"),
-    "beta_true_deg": ("true β", "deg", "projected angle of the test direction"),
-    "cal_angle_deg": ("calibration sweep angle", "deg", "α on the α sweep, β on the β sweep"),
+    "alpha_true_deg": ("true α", DEGREE, "projected angle of the test direction"),
+    "beta_true_deg": ("true β", DEGREE, "projected angle of the test direction"),
+    "cal_angle_deg": ("calibration sweep angle", DEGREE, "α on the α sweep, β on the β sweep"),
     "algorithm": ("algorithm", "", "band- or spot-finding method (or plug-in)"),
     "solver": ("angle solver", "", "projected: exact inverse; coupled: the documents' solve "
                "(convention mismatch, validation report §6)"),
     "array": ("linear array", "", "alpha (along X) or beta (along Y)"),
-    "repeat": ("noise repeat", "", "independent noisy frame of the same direction"),
-    "case": ("test direction", "", "index into alpha_true_deg, beta_true_deg"),
+    "repeat": ("noise repeat index", "1", "independent noisy frame of the same direction"),
+    "case": ("test direction index", "1", "index into alpha_true_deg, beta_true_deg"),
+    "cal_point": ("calibration sweep point index", "1", "index into cal_angle_deg"),
+    "xyz": ("sensor-frame axis", "", "x, y, z of the sensor frame (docs/conventions.md)"),
+    "sweep": ("calibration sweep", "", "alpha: the α sweep, beta: the β sweep"),
+    "correction": ("gap correction", "", "none: raw ratios; gap: gap-corrected"),
+    "power": ("power of c in the position law", "1", "odd powers n of x = Σ a_n c^n"),
+    "inclination_deg": ("inclination of the calibration sweep", DEGREE,
+                        "the other angle held on each calibration sweep"),
+    "std_deg": ("standard deviation of the angle error", DEGREE,
+                "about its mean, over the valid test frames"),
+    "three_sigma_rms_deg": ("3σ angle error, RMS statistic", DEGREE, "3 × rms_deg"),
+    "three_sigma_std_deg": ("3σ angle error, standard-deviation statistic", DEGREE,
+                            "3 × std_deg (about the mean)"),
+    "element_stderr_w": ("Monte Carlo standard error of the element power", "W",
+                         "per test direction and element A–D"),
+    "k_G_constant_u": ("k_G of the constant-U criterion", "1",
+                       "the gap constant that makes the summed signal U constant"),
+    "focal_mm": ("calibrated focal length", "mm", "pinhole-to-array distance of the fit"),
+    "principal_x_px": ("calibrated principal point x, in pixels", "1", "column of the boresight"),
+    "principal_y_px": ("calibrated principal point y, in pixels", "1", "row of the boresight"),
+    "rotation_deg": ("calibrated array rotation", DEGREE, "about the boresight"),
+    "cal_points": ("calibration points used", "1", "valid sweep points of the fit"),
+    "spot_true_px": ("true spot centre, in pixels", "1", "nominal image of the pinhole"),
+    "saturated": ("a pixel saturated", "1", "true: some pixel of the frame at full scale"),
+    "reason": ("why the frame returned no angle", None, "docs/accuracy.md §6"),
+    "frame_reason": ("why the frame would return no angle, the checks alone", None,
+                     "docs/accuracy.md §6"),
     "axis": ("axis", "", "x ↔ α, y ↔ β"),
     "element": ("QPD element", "", "A = (row 1, col 0), B = (1, 1), C = (0, 1), D = (0, 0)"),
 }
 
 
 VARIABLES.update({
-    "mc_rms_deg": ("RMS Monte Carlo angle error", "deg",
+    "mc_rms_deg": ("RMS Monte Carlo angle error", DEGREE,
                    "the renderer's ray noise in the estimate (delete-one jackknife over batches)"),
-    "noise_rms_deg": ("RMS physical noise angle error", "deg",
+    "noise_rms_deg": ("RMS physical noise angle error", DEGREE,
                       "spread of the estimate over the noise repeats about its mean"),
-    "three_sigma_mc_deg": ("3σ Monte Carlo angle error", "deg", "3 × mc_rms_deg"),
-    "three_sigma_converged_deg": ("3σ angle error at infinitely many rays", "deg",
+    "three_sigma_mc_deg": ("3σ Monte Carlo angle error", DEGREE, "3 × mc_rms_deg"),
+    "three_sigma_converged_deg": ("3σ angle error at infinitely many rays", DEGREE,
                                   "3·sqrt(rms_deg² − mc_rms_deg²)"),
-    "three_sigma_stat_deg": ("1σ statistical error of three_sigma_converged_deg", "deg",
+    "three_sigma_stat_deg": ("1σ statistical error of three_sigma_converged_deg", DEGREE,
                              "from the noise repeats and the Monte Carlo error, directions "
                              "fixed"),
 })
@@ -123,15 +154,14 @@ def captions(paths: list[Path]) -> dict[Path, str]:
 
 def describe_accuracy(ds: xr.Dataset) -> xr.Dataset:
     """``ds`` with ``long_name``, ``units`` and ``definition`` on every known variable and
-    coordinate (attributes already set are kept)."""
-    ds = ds.copy()
-    for name in [*ds.data_vars, *ds.coords]:
-        if name in VARIABLES:
-            long_name, units, meaning = VARIABLES[name]
-            extra = {"long_name": long_name, "definition": meaning}
-            if units:
-                extra["units"] = units
-            ds[name].attrs = {**extra, **ds[name].attrs}
+    coordinate (attributes already set are kept), an index coordinate for every dimension
+    without one, and the global attributes of :func:`sunsim.cf.global_attrs`."""
+    missing = {d: np.arange(n) for d, n in ds.sizes.items() if d not in ds.coords}
+    ds = cf.describe(ds.assign_coords(missing) if missing else ds, VARIABLES)
+    for dim in missing:
+        ds[dim].attrs.setdefault("long_name", f"{dim.replace('_', ' ')} index")
+        ds[dim].attrs.setdefault("units", "1")
+    ds.attrs = cf.global_attrs(**ds.attrs)
     return ds
 
 

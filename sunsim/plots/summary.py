@@ -30,7 +30,8 @@ from sunsim.atomic import atomic_text
 SAMPLE_DIMS = frozenset({"case", "repeat", "cal_point", "xyz", "row", "col", "time", "sample",
                          "pixel", "element", "power"})
 #: Attributes too long or too structured for the settings table (shown elsewhere or omitted).
-LONG_ATTRS = frozenset({"scene_toml", "outputs", "study_toml", "mission_toml", "versions"})
+LONG_ATTRS = frozenset({"scene_toml", "outputs", "study_toml", "mission_toml", "versions",
+                        "Conventions", "history"})
 MAX_ROWS = 60
 
 

@@ -14,6 +14,8 @@ from enum import IntEnum
 
 import numpy as np
 
+from sunsim import cf
+
 
 class Reason(IntEnum):
     """The reason code of one frame (0: the frame returned an angle)."""
@@ -50,13 +52,10 @@ MEANINGS: dict[Reason, str] = {
 #: Short names: the CF ``flag_meanings`` words.
 NAMES: dict[Reason, str] = {r: r.name.lower() for r in Reason}
 #: CF attributes of a reason-code variable (int8).
-CF_FLAG_ATTRS = {
-    "long_name": "why the frame returned no angle",
-    "flag_values": np.array([int(r) for r in Reason], dtype=np.int8),
-    "flag_meanings": " ".join(NAMES[r] for r in Reason),
-    "definition": "; ".join(f"{int(r)} {NAMES[r]}: {MEANINGS[r]}" for r in Reason)
-                  + " (docs/accuracy.md §6)",
-}
+CF_FLAG_ATTRS = cf.flag_attrs(
+    [int(r) for r in Reason], [NAMES[r] for r in Reason], "why the frame returned no angle",
+    definition="; ".join(f"{int(r)} {NAMES[r]}: {MEANINGS[r]}" for r in Reason)
+               + " (docs/accuracy.md §6)")
 
 
 def first_reason(*checks: tuple[Reason, np.ndarray]) -> np.ndarray:

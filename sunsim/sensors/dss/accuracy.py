@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 import xarray as xr
 
+from sunsim.cf import DEGREE
 from sunsim.description.model import SensorDescription
 from sunsim.electronics.collection import collect_rows
 from sunsim.electronics.line_array import ElectronicsModel
@@ -40,7 +41,7 @@ from sunsim.frame import projected_angles, sun_vector_deg
 from sunsim.sensors import convergence
 from sunsim.sensors.dss.algorithms import ALGORITHMS
 from sunsim.sensors.dss.calibration import fit_calibration
-from sunsim.sensors.dss.crb import crb_variance
+from sunsim.sensors.dss.crb import CRB_EFFICIENCY_DEFINITION, crb_variance
 from sunsim.sensors.dss.field import geometric_field_deg
 from sunsim.sensors.dss.reasons import profile_reasons
 from sunsim.sensors.dss.solve import angle_between, solve_coupled, solve_projected
@@ -233,7 +234,8 @@ def crb_std_px(frames: SweepReadout, label: str) -> np.ndarray:
 
 
 def efficiency_median(positions: np.ndarray, crb_std: np.ndarray) -> float:
-    """Median over cases of CRB / var(x̂) with var over repeats (axis 0); NaN if undefined."""
+    """Median over cases of crb_std² / var(x̂) (the CRB variance over the estimator's), var
+    over repeats (axis 0); NaN if undefined."""
     if positions.shape[0] < 2:
         return math.nan
     var = np.var(positions, axis=0, ddof=1)  # NaN wherever a repeat is invalid
@@ -343,19 +345,19 @@ def run_dss_accuracy(desc: SensorDescription, cfg: AccuracyConfig, *,
                 stats.setdefault(key, np.full((len(names), len(solver_names)), np.nan)
                                  )[i, j] = value
     dims4 = ("algorithm", "solver", "repeat", "case")
-    data = {k: (dims4, v, {"units": "deg"}) for k, v in var.items()}
+    data = {k: (dims4, v, {"units": DEGREE}) for k, v in var.items()}
     data.update({k: (("algorithm", "solver"), v) for k, v in stats.items()})
     for k, name in enumerate(("p0_px", "k_px", "offset_deg", "cal_rms_px")):
         data[name] = (("algorithm", "solver", "array"), coeff[k])
     data.update(
         reason=(dims4, reason, CF_FLAG_ATTRS),
         array_reason=(("array", "repeat", "case"), array_codes, CF_FLAG_ATTRS),
-        three_sigma_field_deg=(("algorithm", "solver", "field"), curve[0], {"units": "deg"}),
+        three_sigma_field_deg=(("algorithm", "solver", "field"), curve[0], {"units": DEGREE}),
         valid_fraction_field=(("algorithm", "solver", "field"), curve[1], {"units": "1"}),
-        position_px=(("algorithm", "array", "repeat", "case"), pos, {"units": "px"}),
+        position_px=(("algorithm", "array", "repeat", "case"), pos, {"units": "1"}),
         valid=(("algorithm", "array", "repeat", "case"), np.isfinite(pos)),
         cal_position_px=(("algorithm", "array", "repeat", "cal_point"), cal_pos),
-        crb_std_px=(("array", "case"), crb, {"units": "px"}),
+        crb_std_px=(("array", "case"), crb, {"units": "1"}),
         crb_efficiency=(("algorithm", "array"), eff),
         dark_reported_valid=(("algorithm", "solver"), dark_valid),
         sun_true=(("case", "xyz"), suns),
@@ -380,7 +382,7 @@ def attrs(desc: SensorDescription, cfg: AccuracyConfig, fov: float) -> dict:
         "three_sigma_definition": "3 x RMS of the angle error; p9973_deg is the 99.73 percentile",
         "usable_fov_definition": "largest r with every case of max(|alpha|,|beta|) <= r valid in "
                                  "all repeats and error < threshold_deg",
-        "crb_efficiency_definition": "median over cases of CRB / var over noise repeats",
+        "crb_efficiency_definition": CRB_EFFICIENCY_DEFINITION,
         "coupled_convention": COUPLED_CONVENTION, "projected_convention": PROJECTED_CONVENTION,
         "scene_toml": dumps(desc),
     }

@@ -21,6 +21,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from sunsim.errors import SunsimInputError
 
+#: The one definition of a dataset's ``crb_efficiency`` (the accuracy, study and tolerance
+#: datasets'): what :func:`sunsim.sensors.dss.accuracy.efficiency_median` computes.
+CRB_EFFICIENCY_DEFINITION = (
+    "median over the test directions of crb_std_px² / var(band position) over the noise "
+    "repeats: the Cramér–Rao variance bound over the estimator's variance; 1 = efficient; above "
+    "1: a biased or quantisation-locked estimator; NaN with one repeat")
+
 FloatArray = NDArray[np.float64]
 
 
@@ -117,7 +124,8 @@ def crb_variance_from_model(
 
 
 def efficiency(var_estimator: ArrayLike, crb: ArrayLike) -> FloatArray:
-    """Statistical efficiency ``CRB / var(x̂)`` (dimensionless, ≤ 1 for an unbiased estimator).
+    """Statistical efficiency ``CRB / var(x̂)``, CRB the variance bound (dimensionless, ≤ 1 for
+    an unbiased estimator).
 
     Args:
         var_estimator: the estimator's variance, px² (e.g. from Monte Carlo frames).

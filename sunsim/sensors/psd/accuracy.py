@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 import xarray as xr
 
+from sunsim.cf import DEGREE
 from sunsim.description.model import SensorDescription
 from sunsim.errors import SunsimInputError
 from sunsim.frame import projected_angles, projected_sun_vector, sun_vector_deg
@@ -255,7 +256,7 @@ def run_psd_accuracy(desc: SensorDescription, cfg: AccuracyConfig | None = None,
                                 field.score_deg).items():
             stats.setdefault(key, np.full((m, 1), np.nan))[i, 0] = value
     dims4 = ("algorithm", "solver", "repeat", "case")
-    data = {k: (dims4, v, {"units": "deg"}) for k, v in var.items()}
+    data = {k: (dims4, v, {"units": DEGREE}) for k, v in var.items()}
     data.update({k: (("algorithm", "solver"), v) for k, v in stats.items()})
     pos = np.stack([x_all[:, :n], y_all[:, :n]])
     sigma = np.moveaxis(position_sigma_mm(device.network, device.chain, test.current_a[:n]),
@@ -265,7 +266,7 @@ def run_psd_accuracy(desc: SensorDescription, cfg: AccuracyConfig | None = None,
         reason=(dims4, reason, CF_FLAG_ATTRS),
         frame_reason=(("repeat", "case"), checked[:, :n], {
             **CF_FLAG_ATTRS, "long_name": "the checks alone, before any law"}),
-        three_sigma_field_deg=(("algorithm", "solver", "field"), curve[0], {"units": "deg"}),
+        three_sigma_field_deg=(("algorithm", "solver", "field"), curve[0], {"units": DEGREE}),
         valid_fraction_field=(("algorithm", "solver", "field"), curve[1], {"units": "1"}),
         dark_reported_valid=(("algorithm", "solver"), dark_valid),
         dark_frame_reason=(("repeat",), checked[:, n] if cfg.dark_check

@@ -25,6 +25,7 @@ from collections.abc import Callable
 import numpy as np
 import xarray as xr
 
+from sunsim.cf import DEGREE
 from sunsim.constants import MM2_TO_M2
 from sunsim.description.model import SensorDescription
 from sunsim.electronics.collection import CarrierCollection
@@ -183,7 +184,7 @@ def evaluate(cal: QPDCalibration, test: Readout, n: int, methods: tuple[str, ...
         for key, value in values.items():
             stats.setdefault(key, np.full(m, np.nan))[i] = value
     dims3 = ("algorithm", "repeat", "case")
-    data = {k: (dims3, v, {"units": "deg"}) for k, v in var.items()}
+    data = {k: (dims3, v, {"units": DEGREE}) for k, v in var.items()}
     data.update({k: ("algorithm", v) for k, v in stats.items()})
     data.update(
         valid=(dims3, np.isfinite(var["error_deg"])),
@@ -191,7 +192,7 @@ def evaluate(cal: QPDCalibration, test: Readout, n: int, methods: tuple[str, ...
         frame_reason=(("repeat", "case"), checked, {
             **CF_FLAG_ATTRS, "long_name": "the checks alone, before any method (a method may "
                                           "still return an angle where they fail)"}),
-        three_sigma_field_deg=(("algorithm", "field"), curve[0], {"units": "deg"}),
+        three_sigma_field_deg=(("algorithm", "field"), curve[0], {"units": DEGREE}),
         valid_fraction_field=(("algorithm", "field"), curve[1], {"units": "1"}),
         spot_est_mm=(("algorithm", "axis", "repeat", "case"), spot, {"units": "mm"}),
         ratio=(("algorithm", "axis", "repeat", "case"), ratio),
@@ -298,7 +299,8 @@ def run_qpd_accuracy(desc: SensorDescription, cfg: AccuracyConfig | None = None,
               "axis": ["x", "y"], "element": list(ELEMENTS), "power": list(POWERS),
               "correction": ["none", "gap"], "xyz": ["x", "y", "z"],
               "alpha_true_deg": ("case", t_a), "beta_true_deg": ("case", t_b),
-              "cal_angle_deg": ("cal_point", cal_deg), "inclination_deg": incl,
+              "cal_point": np.arange(len(cal_deg)), "cal_angle_deg": ("cal_point", cal_deg),
+              "inclination_deg": incl,
               "field": ("field", curve_radii_deg(field_radius_deg(t_a, t_b)))}
     attrs = qpd_attrs(desc, cfg, fov, geom, qm, rays, lut_deg.size**2 if lut_grid else 0)
     return xr.Dataset(data, coords=coords, attrs={**attrs, **budget, "collection": physics,

@@ -49,7 +49,7 @@ def test_total_is_the_quadrature_sum_of_the_independent_terms(dark_earth):
     # The Monte Carlo error is shown, not added; every term says how it was computed.
     assert ds["monte_carlo_deg"].attrs["in_total"] == 0
     for name in ds.data_vars:
-        assert ds[name].attrs["units"] == "deg"
+        assert ds[name].attrs["units"] == "degree"
         assert ds[name].attrs["method"]
         assert ds[name].attrs["long_name"]
     assert "quadrature" in ds.attrs["rule"]

@@ -62,9 +62,9 @@ def dss_ds() -> xr.Dataset:
     err[0, :, 0, -1] = np.nan  # one invalid frame
     ea, eb = rng.normal(0, 0.03, (2, len(ALGS), 2, reps, n))
     d4 = ("algorithm", "solver", "repeat", "case")
-    data = {"error_deg": (d4, err, {"units": "deg"}),
-            "error_alpha_deg": (d4, ea, {"units": "deg"}),
-            "error_beta_deg": (d4, eb, {"units": "deg"})}
+    data = {"error_deg": (d4, err, {"units": "degree"}),
+            "error_alpha_deg": (d4, ea, {"units": "degree"}),
+            "error_beta_deg": (d4, eb, {"units": "degree"})}
     d2 = ("algorithm", "solver")
     rms = np.sqrt(np.nanmean(err**2, axis=(2, 3)))
     data.update(mean_deg=(d2, np.nanmean(err, axis=(2, 3))), rms_deg=(d2, rms),

@@ -50,7 +50,7 @@ def test_netcdf_variables_carry_long_name_and_units(dss_ds, figures, tmp_path):
                      "alpha_true_deg"):
             assert ds[name].attrs["long_name"]
             assert ds[name].attrs["units"]
-        assert ds["rms_deg"].attrs["units"] == "deg"
+        assert ds["rms_deg"].attrs["units"] == "degree"
 
 
 def test_dss_tables_explain_themselves(dss_ds):
