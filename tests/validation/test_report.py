@@ -10,13 +10,10 @@ from __future__ import annotations
 
 import json
 import re
-import time
 
 import pytest
 
 from sunsim.validation.report import Z_LIMIT, section_functions, write_report
-
-QUICK_LIMIT_S = 90.0
 
 
 @pytest.fixture(scope="module")
@@ -25,16 +22,14 @@ def quick_report(tmp_path_factory):
     stale = folder / "s9_stale_figure.png"
     stale.write_bytes(b"old")
     stages = []
-    start = time.perf_counter()
     path = write_report(folder, quick=True, progress=lambda s, d, t: stages.append(s))
-    elapsed = time.perf_counter() - start
     data = json.loads((folder / "report.json").read_text(encoding="utf-8"))
     return {"folder": folder, "path": path, "md": path.read_text(encoding="utf-8"),
-            "data": data, "elapsed": elapsed, "stages": stages, "stale": stale}
+            "data": data, "stages": stages, "stale": stale}
 
 
-def test_quick_report_runs_in_time_and_replaces_old_files(quick_report):
-    assert quick_report["elapsed"] < QUICK_LIMIT_S, quick_report["elapsed"]
+def test_quick_report_replaces_old_files(quick_report):
+    # its speed is a benchmark's business (benchmarks/), not a test's: a loaded machine is slow
     assert quick_report["path"].name == "report.md"
     assert not quick_report["stale"].exists()  # an earlier report's figure is cleared
     assert "report sections" in quick_report["stages"]

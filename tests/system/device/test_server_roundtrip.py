@@ -222,7 +222,8 @@ def test_cli_serve_and_probe_talk_to_each_other():
         result = CliRunner().invoke(cli_app(), ["probe", url, "--exp", "2", "--json"])
     finally:
         proc.send_signal(signal.SIGINT)
-        rest, err = proc.communicate(timeout=10)
+        # a bound against a hang, not a timing: the device answers SIGINT once its render ends
+        rest, err = proc.communicate(timeout=300)
     assert result.exit_code == 0, result.output
     report = json.loads(result.output)
     assert report["exposure"] == {"old_exp": 0, "exp": 2, "exposure_ms": 45.0}

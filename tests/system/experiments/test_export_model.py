@@ -22,7 +22,8 @@ def test_tiny_export_writes_a_cf_sensor_model(tmp_path):
         assert ds.attrs[key]
     for name in [*ds.data_vars, *ds.coords]:
         assert "long_name" in ds[name].attrs, name
-        assert "units" in ds[name].attrs, name
+        # a CF flag has flag_values and flag_meanings, not units (sunsim/cf.py)
+        assert ("units" in ds[name].attrs) != ("flag_values" in ds[name].attrs), name
     assert ds["reason"].dtype == np.int8
     assert "flag_meanings" in ds["reason"].attrs
     assert ds.sizes["alpha_deg"] == 5

@@ -142,5 +142,5 @@ def test_unknown_method_is_an_input_error_before_rendering():
 def test_outputs_are_written(ds, tmp_path):
     paths = write_qpd_outputs(ds, tmp_path)
     assert {p.name for p in paths} == {"accuracy.nc", "error_vs_angle.png", "error_map.png",
-                                       "calibration.png"}
+                                       "calibration.png", "three_sigma_vs_field.png"}
     assert all(p.stat().st_size > 0 for p in paths)
