@@ -7,6 +7,8 @@ os.environ.setdefault("DRJIT_CACHE_DIR", str(Path(__file__).resolve().parents[1]
 
 import pytest
 
+from sunsim.cli import main
+
 SLOW_FOLDERS = ("system", "validation")
 
 
@@ -17,3 +19,19 @@ def pytest_collection_modifyitems(items):
         parts = Path(str(item.fspath)).relative_to(Path(__file__).parent).parts
         if parts[0] in SLOW_FOLDERS:
             item.add_marker(pytest.mark.slow)
+
+
+@pytest.fixture
+def run_cli(capsys):
+    """``run_cli(argv)``: run ``sunsim argv`` in process; (exit code, stdout, stderr)."""
+
+    def run(argv):
+        try:
+            main(argv)
+            code = 0
+        except SystemExit as exc:
+            code = exc.code
+        out = capsys.readouterr()
+        return code, out.out, out.err
+
+    return run

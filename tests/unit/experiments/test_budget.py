@@ -9,22 +9,11 @@ import math
 import numpy as np
 import pytest
 
-from sunsim.cli import main
 from sunsim.description.loading import load
 from sunsim.experiments.budget import TOTAL_TERMS, BudgetSettings, run_budget
 
 #: Tiny budget: the DSS presets' direct light is wave optics, the rays carry the stray light.
 TINY = {"requirement_fov_deg": 30.0, "rays": 2_000, "grid": 3, "repeats": 2, "step_deg": 5.0}
-
-
-def _cli(argv, capsys):
-    try:
-        main(argv)
-        code = 0
-    except SystemExit as exc:
-        code = exc.code
-    out = capsys.readouterr()
-    return code, out.out, out.err
 
 
 @pytest.fixture(scope="module")
@@ -94,10 +83,9 @@ def test_monte_carlo_term_falls_as_one_over_root_rays():
     assert 1.3 < ratio < 4.0, ratio  # 2 for ×4 rays; the jackknife over 16 directions is rough
 
 
-def test_a_field_beyond_the_geometry_is_refused_in_one_line(tmp_path, capsys):
+def test_a_field_beyond_the_geometry_is_refused_in_one_line(tmp_path, run_cli):
     out = tmp_path / "b"
-    code, _, err = _cli(["budget", "suparco-dss", "--requirement-fov", "60", "-o", str(out)],
-                        capsys)
+    code, _, err = run_cli(["budget", "suparco-dss", "--requirement-fov", "60", "-o", str(out)])
     assert code == 2
     assert len(err.strip().splitlines()) == 1
     assert "--requirement-fov" in err
@@ -105,21 +93,21 @@ def test_a_field_beyond_the_geometry_is_refused_in_one_line(tmp_path, capsys):
     assert not out.exists()
 
 
-def test_another_kind_is_refused_naming_kind(tmp_path, capsys):
+def test_another_kind_is_refused_naming_kind(tmp_path, run_cli):
     out = tmp_path / "b"
     argv = ["budget", "horyu4-qpd-d1.5-h6.76", "--requirement-fov", "5", "-o", str(out)]
-    code, _, err = _cli(argv, capsys)
+    code, _, err = run_cli(argv)
     assert code == 2
     assert len(err.strip().splitlines()) == 1
     assert "kind" in err
     assert not out.exists()
 
 
-def test_dry_run_writes_nothing(tmp_path, capsys, monkeypatch):
+def test_dry_run_writes_nothing(tmp_path, run_cli, monkeypatch):
     monkeypatch.chdir(tmp_path)
     out = tmp_path / "b"
-    code, text, _ = _cli(["budget", "suparco-dss", "--requirement-fov", "40", "-o", str(out),
-                          "--dry-run"], capsys)
+    code, text, _ = run_cli(["budget", "suparco-dss", "--requirement-fov", "40", "-o", str(out),
+                          "--dry-run"])
     assert code == 0
     assert "would write" in text
     assert not out.exists()
@@ -134,15 +122,15 @@ def test_budget_settings_defaults_are_small():
 
 
 @pytest.mark.slow
-def test_the_command_writes_its_three_files_and_json(tmp_path, capsys):
+def test_the_command_writes_its_three_files_and_json(tmp_path, run_cli):
     import json
 
     import xarray as xr
 
     out = tmp_path / "b"
-    code, text, _ = _cli(["budget", "suparco-dss", "--requirement-fov", "30", "--rays", "2000",
+    code, text, _ = run_cli(["budget", "suparco-dss", "--requirement-fov", "30", "--rays", "2000",
                           "--grid", "3", "--repeats", "2", "--step", "5", "--units", "0",
-                          "-o", str(out), "--json"], capsys)
+                          "-o", str(out), "--json"])
     assert code == 0
     report = json.loads(text)
     assert {t["name"] for t in report["terms"]} >= {"noise", "calibration", "monte_carlo",
