@@ -161,12 +161,14 @@ def run_and_report(scene: str, *, rays: int, step: float, fov: float | None, rep
                    requirement_fov: float | None = None,
                    requirement_3sigma: float | None = None,
                    allow_beyond_geometry: bool = False, solver: str = "projected",
-                   sets: list[str] | None = None) -> None:
+                   sets: list[str] | None = None, method: str | None = None,
+                   collection: str | None = None) -> None:
     """Run the workflow with rich progress bars, print the score tables, write the outputs and
     ``summary.md``; with ``dry_run`` only print what the run would render."""
     from sunsim.atomic import check_writable, safe_name
     from sunsim.cli.console import staged_progress, wide_console
     from sunsim.description.loading import load
+    from sunsim.sensors.registry import checked_options
     from sunsim.sensors.scoring import AccuracyConfig
 
     try:
@@ -174,13 +176,15 @@ def run_and_report(scene: str, *, rays: int, step: float, fov: float | None, rep
                              algorithms=tuple(algorithms) if algorithms else None, seed=seed,
                              optics=optics, requirement_fov_deg=requirement_fov,
                              requirement_three_sigma_deg=requirement_3sigma,
-                             allow_beyond_geometry=allow_beyond_geometry, solver=solver)
+                             allow_beyond_geometry=allow_beyond_geometry, solver=solver,
+                             method=method, collection=collection)
     except SunsimInputError as exc:
         raise SunsimInputError(exc.reason, field=CONFIG_FLAGS.get(exc.field, exc.field)
                                ) from None
     console = wide_console()
     desc = apply_sets(load(scene), sets)
     check_algorithms(desc.kind, cfg.algorithms)  # before any progress bar starts
+    checked_options(desc.kind, cfg)
     field = check_field(desc, cfg)
     folder = output or Path("renders/accuracy") / (safe_name(desc.name) + changed_suffix(sets))
     if dry_run:
@@ -218,6 +222,8 @@ def run_and_report(scene: str, *, rays: int, step: float, fov: float | None, rep
                + (" --allow-beyond-geometry" if allow_beyond_geometry else "")
                + (f" --solver {solver}" if solver != "projected" else "")
                + "".join(f" --set '{x}'" for x in sets or ())
+               + (f" --method {method}" if method else "")
+               + (f" --collection {collection}" if collection else "")
                + "".join(f" --algorithm {a}" for a in algorithms or ()) + "`",
                settings_line(ds) + "."])
     print_tables(console, ds)
@@ -250,7 +256,8 @@ def check_algorithms(kind: str, names: tuple[str, ...] | None) -> None:
 CONFIG_FLAGS = {"rays": "--rays", "step_deg": "--step", "fov_deg": "--fov",
                 "repeats": "--repeats", "grid": "--grid", "seed": "--seed",
                 "optics": "--optics", "requirement_fov_deg": "--requirement-fov",
-                "requirement_three_sigma_deg": "--requirement-3sigma", "solver": "--solver"}
+                "requirement_three_sigma_deg": "--requirement-3sigma", "solver": "--solver",
+                "method": "--method", "collection": "--collection"}
 
 
 def _check_rays(rays: int) -> None:
@@ -309,6 +316,12 @@ def accuracy_command(
         "--set", metavar="PATH=VALUE",
         help="Change a scene field before the run (repeatable), e.g. --set mask.height=3 "
              "--set 'mask.openings[*].width=0.04'.")] = None,
+    method: Annotated[str | None, typer.Option(
+        metavar="NAME", help="The kind's configuration, where it has one: QPD 'sunsim' "
+                             "(default) or 'published' (the HORYU-IV paper's).")] = None,
+    collection: Annotated[str | None, typer.Option(
+        metavar="MODE", help="QPD carrier collection: 'physics' (the part's, default), 'step' "
+                             "(dead gaps on a rendered map) or 'off' (plain 2 x 2).")] = None,
 ) -> None:
     """Predict accuracy: calibrate on a simulated bench, test over the FOV, score algorithms."""
     _check_rays(rays)
@@ -316,7 +329,8 @@ def accuracy_command(
                    algorithms=algorithm, seed=seed, output=output, dry_run=dry_run,
                    optics=optics, requirement_fov=requirement_fov,
                    requirement_3sigma=requirement_3sigma,
-                   allow_beyond_geometry=allow_beyond_geometry, solver=solver, sets=set_)
+                   allow_beyond_geometry=allow_beyond_geometry, solver=solver, sets=set_,
+                   method=method, collection=collection)
 
 
 def demo_command(

@@ -83,6 +83,10 @@ class SensorKind:
          - the power → DN readout of ``sunsim frames``, with the kind's reason codes
            (docs/accuracy.md §6)
          - required
+       * - ``options``
+         - the kind's own AccuracyConfig options (``method``, ``collection``) and the values
+           each takes; :func:`checked_options` refuses the others before any work
+         - none
        * - ``builtins``
          - the names of the kind's built-in algorithms (a tolerance run scores all of them)
          - required
@@ -105,6 +109,7 @@ class SensorKind:
     name: ClassVar[str]
     judged: ClassVar[tuple[str, str | None]]
     builtins: ClassVar[tuple[str, ...]]
+    options: ClassVar[dict[str, tuple[str, ...]]] = {}
     study_extras: ClassVar[bool] = False
     mission_frames: ClassVar[bool] = False
     budget: ClassVar[bool] = False
@@ -153,6 +158,25 @@ def sensor_kind(kind: str) -> type[SensorKind]:
                                    field=kind)
         import_module(KIND_MODULES[kind])
     return SensorKind.registry[kind]
+
+
+#: The kind-specific AccuracyConfig fields (and their CLI flags).
+KIND_OPTIONS = {"method": "--method", "collection": "--collection"}
+
+
+def checked_options(kind: str, cfg: AccuracyConfig) -> None:
+    """Refuse, naming the flag, a kind option the kind does not have or a value it does not
+    take (before any work)."""
+    allowed = sensor_kind(kind).options
+    for name, flag in KIND_OPTIONS.items():
+        value = getattr(cfg, name)
+        if value is None:
+            continue
+        if name not in allowed:
+            raise SunsimInputError(f"a '{kind}' sensor has no {name} option", field=flag)
+        if value not in allowed[name]:
+            raise SunsimInputError(f"'{value}' is not one of {', '.join(allowed[name])}",
+                                   field=flag)
 
 
 def checked_algorithms(kind: str, names: tuple[str, ...] | None, flag: str = "--algorithm"

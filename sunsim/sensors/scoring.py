@@ -88,6 +88,11 @@ class AccuracyConfig(Settings):
          - slit sensors: ``projected`` (the design prediction), ``coupled`` (the documents'
            solve) or ``both``
          - ``projected``
+       * - ``method``, ``collection``
+         - the kind's own options (:attr:`sunsim.sensors.registry.SensorKind.options` lists
+           them and their values; QPD: ``method`` ``sunsim`` or ``published``, ``collection``
+           ``physics``, ``step`` or ``off``); a kind without them refuses them
+         - None (the kind's default)
        * - ``default_field_deg``
          - the tested field when neither ``fov_deg`` nor a requirement is given (deg); set by
            the run from the kind's derived band field; None: the kind's geometric field
@@ -112,6 +117,8 @@ class AccuracyConfig(Settings):
     allow_beyond_geometry: bool = False
     solver: Literal["projected", "coupled", "both"] = "projected"
     default_field_deg: Annotated[float, Field(gt=0.0, lt=89.0)] | None = None
+    method: str | None = None
+    collection: str | None = None
 
 
 def default_fov_deg(desc: SensorDescription) -> float:

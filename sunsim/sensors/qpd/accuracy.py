@@ -238,6 +238,10 @@ def run_qpd_accuracy(desc: SensorDescription, cfg: AccuracyConfig | None = None,
     from sunsim.transport.render import Renderer
 
     cfg = cfg or AccuracyConfig()
+    # The run's own options, unless the caller passes them (the validation report does).
+    method = method if method is not None else cfg.method
+    if collection is None and cfg.collection not in (None, "physics"):
+        collection = cfg.collection
     qm = qpd_method(method)
     methods = select_methods(cfg.algorithms)
     geom = QPDGeometry.from_scene(desc)

@@ -3,6 +3,8 @@ are documented once on :class:`sunsim.sensors.registry.SensorKind`)."""
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 from sunsim.description.model import SensorDescription
 from sunsim.sensors.qpd.accuracy import (
     METHODS,
@@ -26,7 +28,7 @@ def plan(desc: SensorDescription, cfg: AccuracyConfig) -> AccuracyPlan:
     look-up table's grid when the ``lut`` method is asked for."""
     geom = QPDGeometry.from_scene(desc)
     fov = (cfg.fov_deg or cfg.requirement_fov_deg
-           or fov_by_definition_deg(geom, qpd_method(None).fov))
+           or fov_by_definition_deg(geom, qpd_method(cfg.method).fov))
     sweep = cal_angles_deg(fov, cfg.step_deg).size
     methods = select_methods(cfg.algorithms)
     lut = (lut_axis_deg(cal_angles_deg(fov, cfg.step_deg), fine_fov_deg(geom)).size ** 2
@@ -46,6 +48,10 @@ class QuadrantSensor(SensorKind, kind="qpd"):
 
     judged = ("poly7+gap", None)
     builtins = tuple(METHODS)
+    #: the configuration (docs/horyu4.md: sunsim's or the paper's published one) and the
+    #: diode's carrier collection (its part's physics, dead-gap steps, or the plain 2 × 2)
+    options: ClassVar[dict[str, tuple[str, ...]]] = {
+        "method": ("sunsim", "published"), "collection": ("physics", "step", "off")}
     run_accuracy = staticmethod(run_qpd_accuracy)
     plan = staticmethod(plan)
     check_algorithms = staticmethod(check_algorithms)

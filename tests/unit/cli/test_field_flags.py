@@ -68,3 +68,16 @@ def test_study_dry_run_lists_the_points_that_do_not_cover(run_cli, tmp_path):
         assert f"mask.height={h}" in text
     assert "mask.height=4;" not in text
     assert not (tmp_path / "s.nc").exists()
+
+
+def test_kind_options_reach_the_cli_and_other_kinds_refuse_them(run_cli):
+    """The QPD's configuration is a kind option: published runs; a value it does not take, or
+    a kind that has no such option, is one line naming the flag."""
+    code, stdout, _ = run_cli(["accuracy", "horyu4-qpd-d1.0-h1.73", "--method", "published",
+                               "--collection", "step", "--dry-run"])
+    assert code == 0 and "sun directions" in stdout
+    code, _, stderr = run_cli(["accuracy", "horyu4-qpd-d1.0-h1.73", "--method", "nope",
+                               "--dry-run"])
+    assert code == 2 and "--method" in stderr and "published" in stderr
+    code, _, stderr = run_cli(["accuracy", "suparco-dss", "--collection", "off", "--dry-run"])
+    assert code == 2 and "--collection" in stderr and "no collection option" in stderr
