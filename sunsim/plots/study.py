@@ -102,12 +102,35 @@ def write_study_plots(ds: xr.Dataset, folder: str | Path) -> list[Path]:
     return _design_plots(ds, varied, folder)
 
 
+def _mark_not_covering(ax, ds: xr.Dataset, dim: str, others: list[str]) -> None:
+    """Crosses at the foot of the axes where no design of that value covers the study's field
+    (its scores are left out: docs/accuracy.md §5)."""
+    if "covers_requirement" not in ds:
+        return
+    cover = ds["covers_requirement"]
+    if others:
+        cover = cover.max(dim=others)
+    short = ds[dim].values[np.asarray(cover.values) == 0]
+    if short.size:
+        field = ds.attrs.get("score_field_deg")
+        ax.scatter(short, np.full(short.size, 0.04), transform=ax.get_xaxis_transform(),
+                   marker="x", color="0.4", zorder=5, clip_on=False,
+                   label="does not cover" + (f" ±{float(field):g}°" if field else ""))
+        values = np.asarray(ds[dim].values)
+        if np.issubdtype(values.dtype, np.number):  # the crosses' designs inside the axes
+            lo, hi = float(values.min()), float(values.max())
+            pad = 0.05 * (hi - lo) or 0.5
+            ax.set_xlim(lo - pad, hi + pad)
+
+
 def _accuracy_plots(ds: xr.Dataset, varied: list[tuple[str, str]], folder: Path) -> list[Path]:
     import matplotlib.pyplot as plt
 
     rms = ds["rms_error_deg"]
     dims = [d for d, _ in varied]
     written = []
+    field = ds.attrs.get("score_field_deg")
+    over = f" over ±{float(field):g}°" if field is not None else ""
     for dim, stem in varied:
         fig, ax = plt.subplots(figsize=(7.5, 4))
         others = [d for d in dims if d != dim]
@@ -116,10 +139,11 @@ def _accuracy_plots(ds: xr.Dataset, varied: list[tuple[str, str]], folder: Path)
             if others:
                 curve = curve.min(dim=others)
             ax.plot(ds[dim].values, curve.values, marker="o", label=str(alg))
-        ax.set(xlabel=field_label(ds, dim), ylabel="RMS angle error (deg)")
+        ax.set(xlabel=field_label(ds, dim), ylabel=f"RMS angle error{over} (deg)")
         if np.nanmin(rms.values, initial=np.inf) > 0:
             ax.set_yscale("log")
-        _title(ax, f"RMS angle error against {field_label(ds, dim)}"
+        _mark_not_covering(ax, ds, dim, others)
+        _title(ax, f"RMS angle error{over} against {field_label(ds, dim)}"
                + (" (best over the other fields)" if others else ""))
         _legend_outside(ax)
         fig.tight_layout()
