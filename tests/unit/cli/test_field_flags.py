@@ -75,9 +75,14 @@ def test_kind_options_reach_the_cli_and_other_kinds_refuse_them(run_cli):
     a kind that has no such option, is one line naming the flag."""
     code, stdout, _ = run_cli(["accuracy", "horyu4-qpd-d1.0-h1.73", "--method", "published",
                                "--collection", "step", "--dry-run"])
-    assert code == 0 and "sun directions" in stdout
+    assert code == 0
+    assert "sun directions" in stdout
     code, _, stderr = run_cli(["accuracy", "horyu4-qpd-d1.0-h1.73", "--method", "nope",
                                "--dry-run"])
-    assert code == 2 and "--method" in stderr and "published" in stderr
+    assert code == 2
+    assert "--method" in stderr
+    assert "published" in stderr
     code, _, stderr = run_cli(["accuracy", "suparco-dss", "--collection", "off", "--dry-run"])
-    assert code == 2 and "--collection" in stderr and "no collection option" in stderr
+    assert code == 2
+    assert "--collection" in stderr
+    assert "no collection option" in stderr
