@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Annotated
 
@@ -67,6 +68,9 @@ def tolerance_command(
     from sunsim.plots.summary import write_summary
     from sunsim.plots.tolerance import write_tolerance_plots
 
+    for value, flag in ((requirement, "--requirement"), (reference, "--reference")):
+        if value is not None and not (math.isfinite(value) and value > 0.0):
+            raise SunsimInputError(f"must be a finite 3σ > 0 deg, got {value:g}", field=flag)
     desc = load(scene)
     if desc.tolerances is None:
         raise SunsimInputError("the scene has no [tolerances] table", field="SCENE")

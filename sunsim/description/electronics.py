@@ -50,7 +50,8 @@ class Electronics(StrictModel):
     # explicit time.
     # Neither given: EXP = 0 (15 ms), the shortest Chum exposure.
     exposure_code: Annotated[int, Field(ge=0, le=255)] | None = None
-    exposure_ms: Annotated[float, Field(gt=0.0)] | None = None
+    # At most a minute: the Chum law's longest is 3.84 s (EXP 255); 1e30 ms is a typo.
+    exposure_ms: Annotated[float, Field(gt=0.0, le=60_000.0)] | None = None
     # Auto-exposure: the largest EXP whose noise-free peak stays at or below this fraction of
     # the ADC range above the offset (a firmware choice; 0.7 leaves head-room for noise).
     auto_exposure: bool = False

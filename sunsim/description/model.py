@@ -24,6 +24,7 @@ from sunsim.description.materials import LIBRARY, Material
 from sunsim.description.tolerances import Tolerances
 from sunsim.frame import projected_sun_vector
 from sunsim.physics import spectra
+from sunsim.physics.sun import limb_terms
 
 
 def _spectral_table(name: str, registry: dict, what: str) -> str:
@@ -52,7 +53,8 @@ class Sun(StrictModel):
     distance_au: Annotated[float, Field(gt=0.0, le=100.0)] = 1.0
     limb_darkening: Literal["none", "linear", "quadratic", "power"] = "linear"
     limb_coefficients: tuple[float, ...] = (0.6,)
-    irradiance_w_m2: Annotated[float, Field(gt=0.0)] | None = None
+    # At most 1e6 W/m² (the solar constant at 0.037 au): beyond, the sensor is not in space.
+    irradiance_w_m2: Annotated[float, Field(gt=0.0, le=1.0e6)] | None = None
     # Solar spectral irradiance at 1 AU, scaled to the TSI (docs/wave-optics.md §7).
     spectrum: str = "astm-g173-etr"
 
@@ -74,6 +76,9 @@ class Sun(StrictModel):
                 f"limb_darkening '{self.limb_darkening}' takes {needed} coefficient(s), "
                 f"got {len(self.limb_coefficients)}"
             )
+        # The law must be a brightness: non-negative across the disk (a linear u of 5 is not),
+        # refused at load time rather than in the middle of a render.
+        limb_terms(self.limb_darkening, tuple(self.limb_coefficients))
         return self
 
     def vector(self) -> np.ndarray:
@@ -229,7 +234,10 @@ class Detector(StrictModel):
     active_height: PositiveMM
     center: Vec3 = (0.0, 0.0, 0.0)
     rotation_deg: float = 0.0
-    tilt_deg: Vec2 = (0.0, 0.0)
+    # A mounting error, not a mounting: a grid turned 45° or more is no longer under its
+    # opening (use rotation_deg and another detector for a different face).
+    tilt_deg: tuple[Annotated[float, Field(gt=-45.0, lt=45.0)],
+                    Annotated[float, Field(gt=-45.0, lt=45.0)]] = (0.0, 0.0)
     offset: Vec3 = (0.0, 0.0, 0.0)
     material: str = "bare-silicon"
     measures: Literal["alpha", "beta", "both", "none"] = "none"
