@@ -24,7 +24,7 @@ from sunsim.description.materials import LIBRARY, Material
 from sunsim.description.tolerances import Tolerances
 from sunsim.frame import projected_sun_vector
 from sunsim.physics import spectra
-from sunsim.physics.sun import limb_terms
+from sunsim.physics.limb import limb_terms
 
 
 def _spectral_table(name: str, registry: dict, what: str) -> str:
@@ -70,14 +70,8 @@ class Sun(StrictModel):
             raise ValueError("give either alpha_deg/beta_deg or direction, not both")
         if self.direction is not None and math.hypot(*self.direction) == 0.0:
             raise ValueError("direction must be a non-zero vector")
-        needed = {"none": 0, "linear": 1, "quadratic": 2, "power": 1}[self.limb_darkening]
-        if len(self.limb_coefficients) != needed:
-            raise ValueError(
-                f"limb_darkening '{self.limb_darkening}' takes {needed} coefficient(s), "
-                f"got {len(self.limb_coefficients)}"
-            )
-        # The law must be a brightness: non-negative across the disk (a linear u of 5 is not),
-        # refused at load time rather than in the middle of a render.
+        # The law's coefficient count, and a brightness non-negative across the disk (a linear
+        # u of 5 is not): refused at load time rather than in the middle of a render.
         limb_terms(self.limb_darkening, tuple(self.limb_coefficients))
         return self
 

@@ -24,7 +24,8 @@ import numpy as np
 from scipy.special import gamma, jv
 
 from sunsim.frame import tangent_basis
-from sunsim.physics.sun import SunModel, limb_terms
+from sunsim.physics.limb import limb_terms
+from sunsim.physics.sun import SunModel
 
 NM_TO_MM = 1e-6
 TWO_PI = 2.0 * math.pi

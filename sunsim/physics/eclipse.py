@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sunsim.constants import EARTH_RADIUS_KM, SUN_RADIUS_KM
-from sunsim.physics.sun import limb_terms
+from sunsim.physics.limb import limb_terms
 
 #: Shadow-state codes (the dataset's ``shadow`` flag values).
 SUNLIT, PENUMBRA, UMBRA = 0, 1, 2
