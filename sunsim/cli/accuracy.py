@@ -137,11 +137,9 @@ def changed_suffix(sets: list[str] | None) -> str:
 def check_field(desc: object, cfg: object) -> object:
     """The run's fields (:class:`~sunsim.sensors.scoring.ScoreField`), refusing a field beyond
     the design's geometry before any work (docs/accuracy.md §5)."""
-    from sunsim.sensors.registry import sensor_kind
-    from sunsim.sensors.scoring import resolve_field
+    from sunsim.sensors.registry import checked_field
 
-    geometric = sensor_kind(desc.kind).geometric_field_deg(desc)
-    return resolve_field(cfg, geometric, geometric)
+    return checked_field(desc, cfg)
 
 
 def field_line(field: object) -> str:

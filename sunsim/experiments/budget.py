@@ -148,15 +148,13 @@ class Budget:
 def check_budget(desc: SensorDescription, settings: BudgetSettings) -> None:
     """Refuse, before any work, what the budget cannot do: another kind, a field beyond the
     geometry, an unknown algorithm."""
-    from sunsim.sensors.registry import sensor_kind
-    from sunsim.sensors.scoring import resolve_field
+    from sunsim.sensors.registry import checked_field, sensor_kind
 
     if not sensor_kind(desc.kind).budget:
         raise SunsimInputError(f"the error budget is for slit sensors (kind 'dss'), not "
                                f"'{desc.kind}'", field="kind")
     cfg = settings.accuracy_config()
-    resolve_field(cfg, sensor_kind(desc.kind).geometric_field_deg(desc),
-                  settings.requirement_fov_deg)
+    checked_field(desc, cfg)
     from sunsim.sensors.plugins import load_plugin
 
     try:

@@ -162,11 +162,11 @@ def _attrs(desc: SensorDescription, options: StudyOptions, n: int) -> dict[str, 
 
 def check_field(desc: SensorDescription, field_deg: float | None) -> None:
     """A requested field past the nominal design's geometric field is refused up front."""
-    from sunsim.sensors.scoring import AccuracyConfig, resolve_field
+    from sunsim.sensors.registry import checked_field
+    from sunsim.sensors.scoring import AccuracyConfig
 
     if field_deg is not None:
-        geometric = sensor_kind(desc.kind).geometric_field_deg(desc)
-        resolve_field(AccuracyConfig(requirement_fov_deg=field_deg), geometric, geometric)
+        checked_field(desc, AccuracyConfig(requirement_fov_deg=field_deg))
 
 
 def run_tolerance(desc: SensorDescription, n_units: int, output: str | Path,

@@ -16,7 +16,7 @@ import numpy as np
 import xarray as xr
 
 from sunsim.plots.summary import Table
-from sunsim.sensors.reasons import NAMES, most_common
+from sunsim.sensors.reasons import most_common_text
 
 #: How the solvers are named in tables, plots and summaries.
 SOLVER_TITLES = {
@@ -161,8 +161,7 @@ def reason_cell(ds: xr.Dataset, **sel: str) -> str:
     if "reason" not in ds:
         return "–"
     codes = ds["reason"].sel(**{k: v for k, v in sel.items() if k in ds["reason"].dims})
-    found = most_common(codes.values)
-    return "–" if found is None else f"{NAMES[found[0]].replace('_', ' ')} {found[1]:.0%}"
+    return most_common_text(codes.values)
 
 
 def requirement_cell(ds: xr.Dataset, row: xr.Dataset) -> list[str]:

@@ -16,6 +16,7 @@ import numpy as np
 import xarray as xr
 
 from sunsim.atomic import atomic_figure, atomic_text
+from sunsim.sensors.reasons import most_common_text
 
 
 def _minutes(ds: xr.Dataset) -> np.ndarray:
@@ -136,7 +137,7 @@ def sensor_rows(ds: xr.Dataset) -> list[dict]:
                 "false reports": int(np.sum(sel["false_valid"].values)),
             })
         if "reason" in ds:
-            row["most common reason invalid when seen"] = _reason_text(
+            row["most common reason invalid when seen"] = most_common_text(
                 np.asarray(sel["reason"].values)[fov & lit])
         rows.append(row)
     return rows
@@ -167,14 +168,6 @@ def field_rows(ds: xr.Dataset) -> list[list[str]]:
         out.append([str(name), *("–" if not np.isfinite(t) else f"{t:.3g} ({c})"
                                  for t, c in zip(three, counts, strict=True))])
     return out
-
-
-def _reason_text(codes: np.ndarray) -> str:
-    """'too dim 12 %': the most common reason code of ``codes`` and its share; '–' if none."""
-    from sunsim.sensors.reasons import NAMES, most_common
-
-    found = most_common(codes)
-    return "–" if found is None else f"{NAMES[found[0]].replace('_', ' ')} {found[1]:.0%}"
 
 
 def _cell(v) -> str:

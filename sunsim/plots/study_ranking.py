@@ -14,7 +14,7 @@ import xarray as xr
 
 from sunsim.plots.study import varied_dims
 from sunsim.plots.summary import Table
-from sunsim.sensors.reasons import NAMES, Reason
+from sunsim.sensors.reasons import Reason, label
 
 
 def _value(v: object) -> str:
@@ -44,7 +44,7 @@ def ranking_rows(ds: xr.Dataset) -> list[dict]:
                 rec["valid_fraction"] = float(p["valid_fraction"].values[best])
             if "most_common_reason" in p:
                 code = Reason(int(p["most_common_reason"].values[best]))
-                rec["reason"] = None if code == Reason.VALID else NAMES[code].replace("_", " ")
+                rec["reason"] = None if code == Reason.VALID else label(code)
             if "meets_requirement" in p:
                 rec["meets"] = bool(p["meets_requirement"].values[best])
         records.append(rec)

@@ -107,10 +107,22 @@ def most_common(codes: np.ndarray) -> tuple[Reason, float] | None:
     return reason, n / max(np.size(codes), 1)
 
 
+def label(reason: Reason) -> str:
+    """The code's name as tables write it: 'too dim', 'not band like'."""
+    return NAMES[reason].replace("_", " ")
+
+
+def most_common_text(codes: np.ndarray) -> str:
+    """'clipped 33%': the most common invalid reason and its share; '–' if every frame is
+    valid."""
+    found = most_common(codes)
+    return "–" if found is None else f"{label(found[0])} {found[1]:.0%}"
+
+
 def describe(codes: np.ndarray) -> str:
     """'all valid' or 'clipped 33 %, too dim 2 %': the invalid reasons with their shares."""
     found = counts(codes)
     total = max(np.size(codes), 1)
     if not found:
         return "all valid"
-    return ", ".join(f"{NAMES[r].replace('_', ' ')} {n / total:.0%}" for r, n in found.items())
+    return ", ".join(f"{label(r)} {n / total:.0%}" for r, n in found.items())

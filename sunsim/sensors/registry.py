@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, ClassVar
 
 from sunsim.description.kinds import SENSOR_KINDS
 from sunsim.errors import SunsimInputError
-from sunsim.sensors.scoring import default_fov_deg
+from sunsim.sensors.scoring import ScoreField, default_fov_deg, resolve_field
 from sunsim.sensors.settings import DerivedSettings, neutral_settings
 
 if TYPE_CHECKING:
@@ -158,6 +158,13 @@ def sensor_kind(kind: str) -> type[SensorKind]:
                                    field=kind)
         import_module(KIND_MODULES[kind])
     return SensorKind.registry[kind]
+
+
+def checked_field(desc: SensorDescription, cfg: AccuracyConfig) -> ScoreField:
+    """The run's fields against the kind's geometric field, refusing (SunsimInputError) a field
+    beyond it before any work (docs/accuracy.md §5); the default is the geometric field."""
+    geometric = sensor_kind(desc.kind).geometric_field_deg(desc)
+    return resolve_field(cfg, geometric, geometric)
 
 
 #: The kind-specific AccuracyConfig fields (and their CLI flags).
