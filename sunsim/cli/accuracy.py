@@ -121,7 +121,9 @@ def apply_sets(desc: object, sets: list[str] | None) -> object:
     try:
         return apply_updates(desc, updates)
     except SunsimInputError as exc:
-        raise SunsimInputError(exc.reason, field=f"--set {exc.field}") from None
+        # the validation names the scene field in its reason when it gives no field of its own
+        where = "--set" if exc.field is None else f"--set {exc.field}"
+        raise SunsimInputError(exc.reason, field=where) from None
 
 
 def changed_suffix(sets: list[str] | None) -> str:

@@ -86,3 +86,9 @@ def test_kind_options_reach_the_cli_and_other_kinds_refuse_them(run_cli):
     assert code == 2
     assert "--collection" in stderr
     assert "no collection option" in stderr
+
+
+def test_a_set_value_the_scene_refuses_names_the_scene_field(run_cli):
+    code, _, stderr = run_cli(["accuracy", "suparco-dss", "--set", "mask.height=-1", "--dry-run"])
+    assert code == 2
+    assert stderr.strip().startswith("sunsim: error: --set: mask.height:")
